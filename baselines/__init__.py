@@ -1,0 +1,1 @@
+"""Tensioning methods: scripted (no-tension, fixed, analytic) and learned (DRL, MDRL)."""

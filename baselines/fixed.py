@@ -1,0 +1,38 @@
+"""Fixed tensioning: pinch the best of N sampled candidate points and hold still.
+
+Each candidate is evaluated with one full episode (pinch, hold, cut); the best
+grid score wins. The chosen point is reported in the results table.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from benchmark.task import CuttingTask, Episode
+
+from .base import ScriptedPolicy
+from .candidates import sample_candidates
+
+
+class Fixed(ScriptedPolicy):
+    name = "fixed"
+
+    def __init__(self, n_candidates: int = 30, seed: int = 0):
+        super().__init__()
+        self.n_candidates = n_candidates
+        self.seed = seed
+        self.candidate_scores: list[tuple[float, float, float]] = []
+
+    def prepare(self, task: CuttingTask, backend) -> None:
+        rng = np.random.default_rng([self.seed, task.contour.id])
+        candidates = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
+        episode = Episode(task, backend, track_cut_path=False)
+        best, best_score = None, -np.inf
+        self.candidate_scores = []
+        for x, y in candidates:
+            self.point = (float(x), float(y))
+            score = episode.run(self, seed=self.seed).score
+            self.candidate_scores.append((self.point[0], self.point[1], score))
+            if score > best_score:
+                best, best_score = self.point, score
+        self.point = best

@@ -1,0 +1,157 @@
+"""The `spring` backend: the 2017 gauze spring mesh (Eq. 2), as REFERENCE_SIMULATOR.md states it.
+
+Positions are in sim units in the sheet frame (the 2017 code's own frame), so
+no conversion happens at the boundary. The per-update work runs in the numba
+kernel of :mod:`benchmark.physics.spring_kernel`; this class holds the arrays,
+the pinch and the scissors, and a cache of settled sheets so that the 200
+settle updates are computed once per configuration when noise is off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import SheetConfig
+from ..errors import InvalidInput, SimulationUnstable
+from . import spring_kernel
+from .base import Backend, SheetState, check_move, check_on_sheet, clip_mask, rest_grid
+
+_SETTLED_CACHE: dict[SheetConfig, dict[str, np.ndarray | int]] = {}
+_STATE_ARRAYS = ("pos", "prev", "alive", "cut", "own")
+
+
+class SpringBackend(Backend):
+    """Reference reimplementation of the 2017 simulator, deterministic for a given seed."""
+
+    name = "spring"
+
+    def __init__(self, config: SheetConfig | None = None):
+        super().__init__(config)
+        cfg = self.config
+        self.rows, self.cols = cfg.rows, cfg.cols
+        self.rest = rest_grid(cfg)
+        self.clipped = clip_mask(cfg)
+        grid = np.arange(cfg.n_vertices).reshape(self.rows, self.cols)
+        # column 0: spring to the upper neighbour (row - 1), column 1: to the left one (col - 1)
+        self._has_spring = np.stack([(grid >= self.cols).ravel(), (grid % self.cols != 0).ravel()], axis=1)
+        self._rest = np.tile([cfg.spacing_y, cfg.spacing_x], (cfg.n_vertices, 1))
+        self._ints = np.array([cfg.rows, cfg.cols, cfg.relax_passes], dtype=np.int64)
+        self._floats = np.array(
+            [cfg.elasticity, cfg.tear_length_at, cfg.damping, 0.0, 0.0, 0.5 * cfg.gravity * cfg.dt**2,
+             0.0, 0.0, cfg.cut_radius_at**2, *cfg.wall_lo, *cfg.wall_hi], dtype=np.float64,
+        )  # fmt: skip
+        self._no_noise = np.zeros((0, 3))
+        self.reset(0)
+
+    # -- lifecycle -----------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        n = self.config.n_vertices
+        self.pos = self.rest.copy()
+        self.prev = self.rest.copy()
+        self.alive = np.ones(n, dtype=bool)
+        self.cut = np.zeros(n, dtype=bool)
+        self.own = self._has_spring.copy()
+        self._set_pinched(np.zeros(n, dtype=bool))
+        self.updates = 0
+        self._displacement = np.zeros(3)
+        self._scissors: tuple[float, float] | None = None
+        self._rng = np.random.default_rng(seed)
+
+    def settle(self) -> None:
+        cfg = self.config
+        cacheable = cfg.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
+        if cacheable and cfg in _SETTLED_CACHE:
+            self._restore(_SETTLED_CACHE[cfg])
+            return
+        scissors = self._scissors
+        self._scissors = None
+        for _ in range(cfg.settle_updates):
+            self.update()
+        self._scissors = scissors
+        if cacheable:
+            _SETTLED_CACHE[cfg] = self._snapshot()
+
+    def _snapshot(self) -> dict:
+        snap = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
+        snap["updates"] = self.updates
+        return snap
+
+    def _restore(self, snap: dict) -> None:
+        for name in _STATE_ARRAYS:
+            setattr(self, name, snap[name].copy())
+        self.updates = int(snap["updates"])
+
+    # -- tensioning arm --------------------------------------------------------------
+    def pinch(self, x: float, y: float) -> int:
+        check_on_sheet(self.config, x, y, "pinch point")
+        self.release()
+        d2 = (self.pos[:, 0] - x) ** 2 + (self.pos[:, 1] - y) ** 2
+        grabbed = (d2 < self.config.pinch_radius_at**2) & self.alive & ~self.clipped
+        if not grabbed.any():
+            raise InvalidInput(f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet; valid: a point over the gauze")
+        self._set_pinched(grabbed)
+        self._displacement = np.zeros(3)
+        return int(grabbed.sum())
+
+    def release(self) -> None:
+        if self.pinched.any():
+            self.prev[self.pinched] = self.pos[self.pinched]  # let go at rest, no stored velocity
+        self._set_pinched(np.zeros(self.config.n_vertices, dtype=bool))
+        self._displacement = np.zeros(3)
+
+    def _set_pinched(self, pinched: np.ndarray) -> None:
+        self.pinched = pinched
+        self.fixed = self.clipped | pinched
+        self._free = (~self.fixed).astype(np.float64)
+
+    def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
+        check_move(dx, dy, dz)
+        if not self.pinched.any():
+            return False
+        move = np.array([dx, dy, dz], dtype=np.float64)
+        total = self._displacement + move
+        if np.linalg.norm(total) > self.config.max_pinch_displacement:
+            return False
+        self.pos[self.pinched] += move
+        self.prev[self.pinched] += move
+        self._displacement = total
+        return True
+
+    def pinch_displacement(self) -> np.ndarray:
+        return self._displacement.copy()
+
+    # -- scissors and stepping ---------------------------------------------------------
+    def set_scissors(self, x: float | None, y: float | None) -> None:
+        if x is None or y is None:
+            self._scissors = None
+            return
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise InvalidInput(f"non-finite scissors position ({x!r}, {y!r}); valid: finite numbers")
+        self._scissors = (float(x), float(y))
+
+    def update(self) -> None:
+        cfg = self.config
+        noise = self._rng.normal(0.0, cfg.noise_sigma, self.pos.shape) if cfg.noise_sigma > 0 else self._no_noise
+        if self._scissors is not None:
+            self._floats[6:8] = self._scissors
+        status = spring_kernel.step(
+            self.pos, self.prev, self.fixed, self._free, self.alive, self.cut, self.own, self._rest,
+            self._ints, self._floats, self._scissors is not None, cfg.cut_rule == "all", noise,
+        )  # fmt: skip
+        self.updates += 1
+        if status != spring_kernel.OK:
+            raise SimulationUnstable(
+                f"spring backend went unstable at update {self.updates} (non-finite positions); "
+                f"check noise_sigma={cfg.noise_sigma} and gravity={cfg.gravity}"
+            )
+
+    def state(self) -> SheetState:
+        return SheetState(
+            rows=self.rows, cols=self.cols, rest=self.rest.copy(), positions=self.pos.copy(),
+            alive=self.alive.copy(), cut=self.cut.copy(), clipped=self.clipped.copy(),
+            pinched=self.pinched.copy(), time=self.updates * self.config.dt, updates=self.updates,
+        )  # fmt: skip
+
+    @property
+    def time(self) -> float:
+        return self.updates * self.config.dt

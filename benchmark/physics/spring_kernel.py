@@ -1,0 +1,151 @@
+"""Compiled update of the 2017 spring mesh (numba).
+
+One call of :func:`step` is one update of REFERENCE_SIMULATOR.md: constraint
+relaxation, walls, cut test + Verlet step, removal of spring-less vertices and
+process noise. Arrays are modified in place.
+
+The mesh is row-major with ``cols`` columns. Vertex ``v`` owns at most two
+springs, stored in column ``s`` of the (N, 2) arrays ``own`` (still present)
+and ``rest`` (rest length): ``s = 0`` joins it to its upper neighbour
+``v - cols``, ``s = 1`` to its left neighbour ``v - 1``.
+
+Relaxation order. The reference order is sequential (vertices row by row,
+upper spring then left spring). A spring of row r, column j only shares
+vertices with springs of rows r - 1..r + 1 and columns j - 1..j + 1, so
+sweeping anti-diagonals ``t = j + 2 r`` visits every spring after all the
+springs it depends on in the reference order and before all that depend on
+it: the floating-point operations, and so the results, are identical bit for
+bit, while the springs of one sweep are independent and overlap in the CPU.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OK, NON_FINITE = 0, 1
+
+
+@njit(cache=True, fastmath={"contract"})
+def relax(pos, free, own, rest, rows, cols, passes, elasticity, tear_length):
+    """Gauss-Seidel constraint passes; a spring longer than ``tear_length`` tears (own -> False).
+
+    ``free`` is (N,) float64, 1.0 for a movable vertex and 0.0 for a clipped
+    or pinched one, so that the correction needs no branch.
+    """
+    tear2 = tear_length * tear_length
+    half_e = 0.5 * elasticity
+    for _ in range(passes):
+        for t in range(cols + 2 * (rows - 1)):
+            for r in range(max(0, (t - cols + 2) // 2), min(rows - 1, t // 2) + 1):
+                a = r * cols + t - 2 * r
+                for s in range(2):
+                    if not own[a, s]:
+                        continue
+                    b = a - cols + s * (cols - 1)
+                    dx = pos[a, 0] - pos[b, 0]
+                    dy = pos[a, 1] - pos[b, 1]
+                    dz = pos[a, 2] - pos[b, 2]
+                    length2 = dx * dx + dy * dy + dz * dz
+                    if length2 > tear2:
+                        own[a, s] = False
+                    elif length2 > 0.0:
+                        length = math.sqrt(length2)
+                        f = (rest[a, s] - length) / length * half_e
+                        fa = f * free[a]
+                        fb = f * free[b]
+                        pos[a, 0] += dx * fa
+                        pos[a, 1] += dy * fa
+                        pos[a, 2] += dz * fa
+                        pos[b, 0] -= dx * fb
+                        pos[b, 1] -= dy * fb
+                        pos[b, 2] -= dz * fb
+
+
+@njit(cache=True)
+def _walls(pos, fixed, wall_lo, wall_hi):
+    """Reflect every coordinate that left [wall_lo, wall_hi] back inside."""
+    for v in range(pos.shape[0]):
+        if fixed[v]:
+            continue
+        for k in range(3):
+            if pos[v, k] < wall_lo[k]:
+                pos[v, k] = 2.0 * wall_lo[k] - pos[v, k]
+            elif pos[v, k] > wall_hi[k]:
+                pos[v, k] = 2.0 * wall_hi[k] - pos[v, k]
+
+
+@njit(cache=True)
+def _cut_vertex(v, own, cols, cut_all):
+    """Remove the springs vertex v owns; with ``cut_all`` also those its neighbours own towards it."""
+    own[v, 0] = False
+    own[v, 1] = False
+    if cut_all:
+        if v + cols < own.shape[0]:
+            own[v + cols, 0] = False
+        if (v + 1) % cols != 0:
+            own[v + 1, 1] = False
+
+
+@njit(cache=True)
+def _integrate(pos, prev, fixed, alive, cut, own, cols, damping, force_x, force_y, half_g_dt2,
+               scissors_on, sx, sy, cut_radius2, cut_all):
+    """Cut test then Verlet step of every free vertex still in the sheet."""
+    for v in range(pos.shape[0]):
+        if fixed[v] or not alive[v]:
+            continue
+        if scissors_on:
+            ex = pos[v, 0] - sx
+            ey = pos[v, 1] - sy
+            if ex * ex + ey * ey < cut_radius2:
+                cut[v] = True
+                _cut_vertex(v, own, cols, cut_all)
+        vx = pos[v, 0] - prev[v, 0]
+        vy = pos[v, 1] - prev[v, 1]
+        prev[v, 0] = pos[v, 0]
+        prev[v, 1] = pos[v, 1]
+        prev[v, 2] = pos[v, 2]
+        pos[v, 0] += damping * vx + force_x
+        pos[v, 1] += damping * vy + force_y
+        pos[v, 2] += half_g_dt2
+
+
+@njit(cache=True)
+def _remove_and_perturb(pos, fixed, alive, own, noise):
+    """Remove vertices that own no spring; add process noise; report non-finite positions."""
+    status = OK
+    add_noise = noise.shape[0] == pos.shape[0]
+    for v in range(pos.shape[0]):
+        if alive[v] and not own[v, 0] and not own[v, 1]:
+            alive[v] = False
+        if add_noise and alive[v] and not fixed[v]:
+            for k in range(3):
+                pos[v, k] += noise[v, k]
+        for k in range(3):
+            if not math.isfinite(pos[v, k]):
+                status = NON_FINITE
+    return status
+
+
+@njit(cache=True)
+def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_on, cut_all, noise):
+    """Advance the mesh by one update in place; return OK or NON_FINITE.
+
+    Args:
+        pos, prev: (N, 3) float64, current and previous positions (sim units).
+        fixed: (N,) bool, clipped or pinched (never moved, never cut); ``free`` = 1 - fixed as float64.
+        alive, cut: (N,) bool, updated in place.
+        own, rest: (N, 2) spring flags (updated in place) and rest lengths.
+        ints: int64 [rows, cols, relax_passes].
+        floats: float64 [elasticity, tear_length, damping, (Fx/2) dt^2, (Fy/2) dt^2, (g/2) dt^2,
+            scissors x, scissors y, cut_radius^2, wall_lo x3, wall_hi x3].
+        noise: (N, 3) float64 added to free alive vertices, or a (0, 3) array for none.
+    """
+    rows, cols, passes = ints[0], ints[1], ints[2]
+    relax(pos, free, own, rest, rows, cols, passes, floats[0], floats[1])
+    _walls(pos, fixed, floats[9:12], floats[12:15])
+    _integrate(pos, prev, fixed, alive, cut, own, cols, floats[2], floats[3], floats[4], floats[5],
+               scissors_on, floats[6], floats[7], floats[8], cut_all)
+    return _remove_and_perturb(pos, fixed, alive, own, noise)

@@ -1,0 +1,327 @@
+"""The cutting task: the episode rules between a contour, a backend and a policy.
+
+A :class:`CuttingTask` owns the trajectory (the contour resampled and split
+into segments cut towards +x), the segment order, the fiducial points and the
+schedule of one episode. An :class:`Episode` runs it step by step: at each
+step the policy sees an :class:`Observation`, returns a pinch move (dx, dy, dz)
+in sim units, and the scissors then advance ``points_per_step`` trajectory
+points, one backend update each (the 2017 rule "update, then move"). Between
+segments the scissors are lifted and lowered at the next notch point, and the
+policy may re-pinch (multiple pinch points, the seed paper's MDRL).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry, metrics
+from .config import SheetConfig
+from .contours import Contour
+from .errors import InvalidInput
+from .physics.base import Backend, clip_mask
+from .trajectory import Trajectory, build_trajectory, reassemble_cut_path, segment_orders
+
+ORDER_RULES = ("best", "own")
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Episode rules (defaults: the 2017 RL runs, applied to every method alike).
+
+    Attributes:
+        max_points: the trajectory is halved until it has at most this many points.
+        points_per_step: trajectory points (= backend updates) per policy step.
+        n_fiducials: fiducial vertices observed by learning policies.
+        order: "best" (every segment permutation tried with no tension, best kept) or "own".
+        track_cut_path: map the scissors to the material each update (needed for symdiff).
+    """
+
+    max_points: int = 150
+    points_per_step: int = 2
+    n_fiducials: int = 12
+    order: str = "best"
+    track_cut_path: bool = True
+
+    def __post_init__(self):
+        if self.order not in ORDER_RULES:
+            raise InvalidInput(f"unknown segment order rule {self.order!r}; valid choices: {', '.join(ORDER_RULES)}")
+
+
+@dataclass(frozen=True)
+class Step:
+    """One policy step of the schedule: ``points`` (k, 2) scissors positions, k <= points_per_step."""
+
+    segment_position: int  # position of the segment in the cutting order
+    segment_index: int  # the segment's index in the contour's own order
+    points: np.ndarray
+
+
+@dataclass
+class Observation:
+    """What every policy sees before it acts. Lengths in sim units, sheet frame.
+
+    Attributes:
+        step, n_steps: index of this step and the episode's number of steps.
+        segment_position, n_segments: current segment in the cutting order.
+        scissors: (2,) where the scissors are about to cut.
+        direction: (2,) unit cutting direction at the scissors.
+        pinch_point: (2,) the current pinch point, or None.
+        pinch_displacement: (3,) accepted pinch move since the pinch.
+        fiducials: (F, 3) current positions of the task's fiducial vertices.
+        fiducials_rest: (F, 3) their rest positions.
+        marked_error: (2,) from the scissors to the nearest not-yet-cut point of the
+            contour as marked on the (deformed) gauze.
+    """
+
+    step: int
+    n_steps: int
+    segment_position: int
+    n_segments: int
+    scissors: np.ndarray
+    direction: np.ndarray
+    pinch_point: np.ndarray | None
+    pinch_displacement: np.ndarray
+    fiducials: np.ndarray
+    fiducials_rest: np.ndarray
+    marked_error: np.ndarray
+
+    def vector(self, spacing: float = 20.0, max_displacement: float = 50.0) -> np.ndarray:
+        """The RL state of the seed paper, scaled to O(1): (1 + 3 F + 3,) float64.
+
+        [time index / n_steps, fiducial displacements / spacing, pinch displacement / max].
+        """
+        return np.concatenate([
+            [self.step / max(self.n_steps, 1)],
+            ((self.fiducials - self.fiducials_rest) / spacing).ravel(),
+            self.pinch_displacement / max_displacement,
+        ])  # fmt: skip
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one episode: ``score`` is the 2017 grid score (-score; 0 perfect), ``symdiff`` in sim units^2."""
+
+    score: float
+    symdiff: float
+    steps: int
+    updates: int
+    refused_moves: int
+    pinch_points: list = field(default_factory=list)
+    cut_path: np.ndarray | None = None
+    state: object = None
+
+
+def world_points(positions: np.ndarray, config: SheetConfig, rest_xy: np.ndarray) -> np.ndarray:
+    """Where material points at rest (K, 2) are now: bilinear interpolation of (N, 3) positions -> (K, 2)."""
+    grid = positions[:, :2].reshape(config.rows, config.cols, 2)
+    u = np.clip((rest_xy[:, 0] - config.origin) / config.spacing_x, 0, config.cols - 1 - 1e-9)
+    w = np.clip((rest_xy[:, 1] - config.origin) / config.spacing_y, 0, config.rows - 1 - 1e-9)
+    j, i = u.astype(int), w.astype(int)
+    fu, fw = (u - j)[:, None], (w - i)[:, None]
+    top = grid[i, j] * (1 - fu) + grid[i, j + 1] * fu
+    bottom = grid[i + 1, j] * (1 - fu) + grid[i + 1, j + 1] * fu
+    return top * (1 - fw) + bottom * fw
+
+
+class CuttingTask:
+    """Cutting one contour: trajectory, segment order, fiducials and schedule.
+
+    ``seed`` picks the fiducial vertices (once per task, as in the seed paper).
+    The order is found lazily on first use with ``order_backend`` (default: the
+    episode's own backend) unless given explicitly.
+    """
+
+    def __init__(self, contour: Contour, config: SheetConfig | None = None, task_config: TaskConfig | None = None,
+                 seed: int = 0, order: tuple[int, ...] | None = None):
+        self.contour = contour
+        self.config = config or SheetConfig()
+        self.task_config = task_config or TaskConfig()
+        self.seed = seed
+        self.trajectory: Trajectory = build_trajectory(contour, max_points=self.task_config.max_points)
+        self.n_segments = len(self.trajectory.segments)
+        if order is not None and sorted(order) != list(range(self.n_segments)):
+            raise InvalidInput(f"invalid segment order {order!r}; valid: a permutation of 0..{self.n_segments - 1}")
+        self._order = tuple(order) if order is not None else None
+        rng = np.random.default_rng(seed)
+        candidates = np.flatnonzero(~clip_mask(self.config))
+        self.fiducial_ids = np.sort(rng.choice(candidates, size=self.task_config.n_fiducials, replace=False))
+
+    # -- order -----------------------------------------------------------------------
+    @property
+    def order(self) -> tuple[int, ...]:
+        if self._order is None:
+            raise RuntimeError("segment order not chosen yet: call task.choose_order()")
+        return self._order
+
+    def choose_order(self) -> tuple[int, ...]:
+        """Pick the segment order once: the reference order of this contour (see :func:`reference_order`)."""
+        if self._order is None:
+            own = self.task_config.order == "own" or self.n_segments == 1
+            self._order = tuple(range(self.n_segments)) if own else reference_order(
+                self.contour, self.config, self.task_config)
+        return self._order
+
+    # -- schedule ----------------------------------------------------------------------
+    def schedule(self) -> list[Step]:
+        """The policy steps of one episode, in cutting order."""
+        k = self.task_config.points_per_step
+        steps = []
+        for position, index in enumerate(self.order):
+            pts = self.trajectory.segments[index].points
+            steps += [Step(position, index, pts[s:s + k]) for s in range(0, len(pts), k)]
+        return steps
+
+    def score(self, state) -> float:
+        return metrics.grid_score(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
+                                  radius=self.config.cut_radius_at)
+
+    def symdiff(self, cut_path: np.ndarray) -> float:
+        return metrics.symdiff_area(self.trajectory.dense, self.trajectory.closed, cut_path,
+                                    self.config.sheet_min, self.config.sheet_max)
+
+
+class Episode:
+    """One episode of a task on a backend; ``run(policy)`` or drive ``reset``/``step`` yourself."""
+
+    def __init__(self, task: CuttingTask, backend: Backend, track_cut_path: bool | None = None):
+        self.task = task
+        self.backend = backend
+        self.track = task.task_config.track_cut_path if track_cut_path is None else track_cut_path
+        task.choose_order()
+        self.steps = task.schedule()
+
+    def reset(self, seed: int | None = None, pinch_point=None) -> Observation:
+        self.backend.reset(seed)
+        self.backend.settle()
+        self.t = 0
+        self.refused = 0
+        self.pinch_points: list = []
+        self._pinch = None
+        self._paths: dict[int, list] = {}
+        self._remaining = np.concatenate([s.points for s in self.steps])
+        self._consumed = 0
+        self._pinch_provider = pinch_point
+        self._enter_segment()
+        return self.observe()
+
+    @property
+    def done(self) -> bool:
+        return self.t >= len(self.steps)
+
+    def _enter_segment(self) -> None:
+        if self.done or self._pinch_provider is None:
+            return
+        step = self.steps[self.t]
+        if self.t > 0 and self.steps[self.t - 1].segment_position == step.segment_position:
+            return
+        point = self._pinch_provider(step.segment_position)
+        if point is None:
+            if self._pinch is not None:
+                self.backend.release()
+            self._pinch = None
+            return
+        point = np.asarray(point, dtype=float)
+        if self._pinch is None or not np.array_equal(point, self._pinch):
+            self.backend.pinch(float(point[0]), float(point[1]))
+            self._pinch = point
+            self.pinch_points.append((step.segment_position, float(point[0]), float(point[1])))
+
+    def observe(self) -> Observation:
+        b, task = self.backend, self.task
+        positions = b.state().positions
+        step = self.steps[min(self.t, len(self.steps) - 1)]
+        scissors = step.points[0]
+        seg = task.trajectory.segments[step.segment_index].points
+        direction = seg[-1] - seg[0] if len(seg) > 1 else np.array([1.0, 0.0])
+        k = int(np.argmin(np.linalg.norm(seg - scissors, axis=1)))
+        if k + 1 < len(seg):
+            direction = seg[k + 1] - seg[k]
+        direction = direction / max(np.linalg.norm(direction), 1e-12)
+        remaining = self._remaining[self._consumed:]
+        marked = world_points(positions, task.config, remaining) if len(remaining) else scissors[None]
+        nearest = marked[np.argmin(np.linalg.norm(marked - scissors, axis=1))]
+        rest = b.state().rest if not hasattr(self, "_rest") else self._rest
+        self._rest = rest
+        return Observation(
+            step=self.t, n_steps=len(self.steps), segment_position=step.segment_position,
+            n_segments=task.n_segments, scissors=scissors.copy(), direction=direction,
+            pinch_point=None if self._pinch is None else self._pinch.copy(),
+            pinch_displacement=b.pinch_displacement(), fiducials=positions[task.fiducial_ids].copy(),
+            fiducials_rest=rest[task.fiducial_ids].copy(), marked_error=nearest - scissors,
+        )  # fmt: skip
+
+    def step(self, action) -> Observation | None:
+        """Apply a pinch move (3,) sim units, then cut this step's points; return the next observation."""
+        if self.done:
+            raise RuntimeError("episode is over: call reset()")
+        action = np.asarray(action, dtype=float).reshape(-1)
+        if action.shape != (3,) or not np.all(np.isfinite(action)):
+            raise InvalidInput(f"invalid action {action.tolist()!r}; valid: 3 finite numbers (dx, dy, dz)")
+        if self._pinch is not None and np.any(action) and not self.backend.move_pinch(*action):
+            self.refused += 1
+        step = self.steps[self.t]
+        path = self._paths.setdefault(step.segment_index, [])
+        for x, y in step.points:
+            self.backend.set_scissors(x, y)
+            if self.track:
+                state = self.backend.state()
+                path.append(geometry.to_rest_frame(state.rest, state.positions, state.rows, state.cols,
+                                                   np.array([x, y])))
+            self.backend.update()
+        self.backend.set_scissors(None, None)
+        self._consumed += len(step.points)
+        self.t += 1
+        self._enter_segment()
+        return None if self.done else self.observe()
+
+    def result(self, with_state: bool = True) -> EpisodeResult:
+        state = self.backend.state()
+        score = self.task.score(state)
+        cut_path = None
+        symdiff = float("nan")
+        if self.track:
+            per_segment = {k: np.asarray(v) for k, v in self._paths.items()}
+            cut_path = reassemble_cut_path(per_segment, self.task.trajectory)
+            symdiff = self.task.symdiff(cut_path)
+        return EpisodeResult(score=score, symdiff=symdiff, steps=self.t, updates=state.updates,
+                             refused_moves=self.refused, pinch_points=list(self.pinch_points),
+                             cut_path=cut_path, state=state if with_state else None)
+
+    def run(self, policy, seed: int | None = None) -> EpisodeResult:
+        """Run a whole episode with a policy (None = no tension)."""
+        provider = None if policy is None else policy.pinch_point
+        obs = self.reset(seed, pinch_point=provider)
+        while not self.done:
+            action = np.zeros(3) if policy is None else policy.act(obs)
+            obs = self.step(action)
+        return self.result()
+
+
+_ORDER_CACHE: dict[tuple, tuple[int, ...]] = {}
+
+
+def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConfig) -> tuple[int, ...]:
+    """The segment order of the study's step 4: every permutation cut with no tension on the
+    `spring` reference physics (noise off), best grid score kept (ties: the earlier permutation,
+    the contour's own order first). Every backend and method then cuts in this order, so that
+    backends are compared on the same task.
+    """
+    from .physics.spring import SpringBackend
+
+    key = (contour.id, contour.closed, contour.points.tobytes(), config.replace(noise_sigma=0.0), task_config)
+    if key in _ORDER_CACHE:
+        return _ORDER_CACHE[key]
+    reference = config.replace(noise_sigma=0.0)
+    backend = SpringBackend(reference)
+    task = CuttingTask(contour, reference, task_config, order=tuple(range(len(build_trajectory(
+        contour, max_points=task_config.max_points).segments))))
+    best_order, best_score = task.order, -np.inf
+    for order in segment_orders(task.n_segments):
+        task._order = order
+        score = Episode(task, backend, track_cut_path=False).run(None, seed=0).score
+        if score > best_score:
+            best_order, best_score = order, score
+    _ORDER_CACHE[key] = best_order
+    return best_order
