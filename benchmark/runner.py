@@ -1,0 +1,148 @@
+"""The study runner: (shape, method) work units over processes, resumable, atomic.
+
+A unit prepares one method on one contour (fixed: choose its pinch point; DRL:
+train) and runs its test episodes. Each finished unit is stored at once as
+``DIR/units/<shape>-<method>-<key>.json``, where ``key`` hashes everything the
+unit's result depends on; a rerun with the same settings skips finished units,
+a changed setting gets new units and never overwrites old ones.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .config import SheetConfig
+from .contours import Contour
+from .errors import BenchmarkError, SimulationUnstable
+from .io import write_json_atomic
+from .physics import make_backend
+from .task import CuttingTask, Episode, TaskConfig
+
+
+@dataclass(frozen=True)
+class UnitSpec:
+    """Everything one (shape, method) unit needs; picklable for worker processes."""
+
+    backend: str
+    contour: Contour
+    method: str
+    episodes: int
+    seed: int
+    sheet: SheetConfig
+    task: TaskConfig
+    method_kwargs: dict = field(default_factory=dict)
+    run_dir: str = ""
+
+    def key(self) -> str:
+        blob = json.dumps({
+            "backend": self.backend, "shape": self.contour.id, "closed": self.contour.closed,
+            "points": self.contour.points.round(9).tolist(), "method": self.method, "episodes": self.episodes,
+            "seed": self.seed, "sheet": asdict(self.sheet), "task": asdict(self.task),
+            "kwargs": self.method_kwargs,
+        }, sort_keys=True, default=str)  # fmt: skip
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def path(self, out: Path) -> Path:
+        return out / "units" / f"{self.contour.id:02d}-{self.method}-{self.key()}.json"
+
+
+def _episode_row(spec: UnitSpec, episode: int, seed: int) -> dict:
+    return {"backend": spec.backend, "shape": spec.contour.id, "name": spec.contour.name, "method": spec.method,
+            "episode": episode, "seed": seed}
+
+
+def run_unit(spec: UnitSpec) -> dict:
+    """Prepare the method on the contour and run its episodes; never raises for a physics failure."""
+    from baselines.registry import make_policy
+
+    start = time.perf_counter()
+    backend = make_backend(spec.backend, spec.sheet)
+    task = CuttingTask(spec.contour, spec.sheet, spec.task, seed=spec.seed)
+    policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
+        else make_policy(spec.method)
+    if hasattr(policy, "run_dir") and spec.run_dir:
+        policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.key()}"
+    rows, prepare_error = [], None
+    try:
+        policy.prepare(task, backend)
+    except SimulationUnstable as err:
+        prepare_error = f"failed: {err}"
+    prepare_s = time.perf_counter() - start
+    episode = Episode(task, backend)
+    for e in range(spec.episodes):
+        row = _episode_row(spec, e, spec.seed + e)
+        began = time.perf_counter()
+        if prepare_error:
+            row.update(status=prepare_error, score=float("nan"), symdiff=float("nan"))
+        else:
+            try:
+                result = episode.run(policy, seed=spec.seed + e)
+                row.update(status="ok", score=result.score, symdiff=result.symdiff, steps=result.steps,
+                           updates=result.updates, refused_moves=result.refused_moves,
+                           pinch_points=json.dumps(result.pinch_points))
+            except SimulationUnstable as err:
+                row.update(status=f"failed: {err}", score=float("nan"), symdiff=float("nan"))
+        row["wall_s"] = round(time.perf_counter() - began, 4)
+        rows.append(row)
+    describe = policy.describe() if hasattr(policy, "describe") else {}
+    return {"key": spec.key(), "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
+            "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
+            "policy": describe, "rows": rows}
+
+
+def _guarded(spec: UnitSpec) -> dict:
+    """run_unit in a worker: user errors travel back as data, bugs with their traceback."""
+    try:
+        return run_unit(spec)
+    except BenchmarkError as err:
+        return {"error": str(err), "user_error": True}
+    except Exception:  # noqa: BLE001 - reported in the parent with the traceback
+        return {"error": traceback.format_exc(), "user_error": False}
+
+
+def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool = True) -> list[dict]:
+    """Run (or load, when already finished) every unit; returns the unit records in ``specs`` order."""
+    done: dict[int, dict] = {}
+    todo = []
+    for i, spec in enumerate(specs):
+        path = spec.path(out)
+        if path.exists():
+            try:
+                done[i] = json.loads(path.read_text())
+                continue
+            except (OSError, json.JSONDecodeError):
+                pass  # a corrupt unit is simply run again
+        todo.append(i)
+    bar = tqdm(total=len(specs), initial=len(done), desc="units", unit="unit", disable=not progress)
+
+    def store(i: int, record: dict) -> None:
+        if "error" in record:
+            bar.close()
+            if record.get("user_error"):
+                raise BenchmarkError(record["error"])
+            raise RuntimeError(f"unit shape {specs[i].contour.id} / {specs[i].method} crashed:\n{record['error']}")
+        write_json_atomic(specs[i].path(out), record)
+        done[i] = record
+        bar.set_postfix_str(f"shape {specs[i].contour.id} {specs[i].method}")
+        bar.update(1)
+
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            store(i, _guarded(specs[i]))
+    else:
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = {pool.submit(_guarded, specs[i]): i for i in todo}
+            for future in as_completed(futures):
+                store(futures[future], future.result())
+    bar.close()
+    return [done[i] for i in range(len(specs))]
