@@ -106,7 +106,7 @@ class SheetConfig:
     def sheet_max(self) -> float:
         return self.origin + self.span
 
-    def replace(self, **changes) -> "SheetConfig":
+    def replace(self, **changes) -> SheetConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

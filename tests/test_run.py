@@ -23,7 +23,8 @@ def finished_run(tmp_path_factory):
 def test_run_writes_every_file(finished_run):
     for name in ("results.csv", "summary.csv", "table.md", "config.json", "improvement.png"):
         assert (finished_run / name).stat().st_size > 0
-    rows = list(csv.DictReader(open(finished_run / "results.csv")))
+    with open(finished_run / "results.csv") as handle:
+        rows = list(csv.DictReader(handle))
     assert len(rows) == 2 * 2 * 2
     for column in ("backend", "shape", "method", "episode", "seed", "score", "symdiff"):
         assert column in rows[0]
@@ -63,7 +64,7 @@ BAD = [
 def test_bad_input_is_one_line_and_keeps_earlier_output(finished_run, extra, message):
     before = {p.name: p.read_bytes() for p in finished_run.iterdir() if p.is_file()}
     args = FAST + ["--out", str(finished_run)] + extra
-    proc = subprocess.run([sys.executable, "-m", "benchmark.run", *args], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "benchmark.run", *args], capture_output=True, text=True, check=False)
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "valid" in lines[0], proc.stderr
@@ -76,6 +77,6 @@ def test_contour_file_outside_the_sheet_is_rejected(finished_run, tmp_path):
     bad.write_text(json.dumps({"contours": [{"id": 1, "name": "out", "closed": False,
                                              "points": [[0.1, 0.5], [0.5, 0.5], [1.4, 0.5]]}]}))
     proc = subprocess.run([sys.executable, "-m", "benchmark.run", *FAST, "--shapes", "1", "--contours", str(bad),
-                           "--out", str(finished_run)], capture_output=True, text=True)
+                           "--out", str(finished_run)], capture_output=True, text=True, check=False)
     assert proc.returncode != 0 and len(proc.stderr.strip().splitlines()) == 1
     assert "outside" in proc.stderr
