@@ -21,6 +21,13 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std())
 
 
+def _area_gain(area: float, area_none: float) -> float:
+    """(A_none - A) / A_none: the share of the no-tension error area removed (0 when both are 0)."""
+    if area_none == 0:
+        return 0.0 if area == 0 else float("nan")
+    return (area_none - area) / area_none
+
+
 def summarise(rows: list[dict], shapes: list[int], methods: list[str]) -> list[dict]:
     """One row per (shape, method): means, stds, failures and improvement over no-tension.
 
@@ -46,8 +53,7 @@ def summarise(rows: list[dict], shapes: list[int], methods: list[str]) -> list[d
         for entry in summary:
             if entry["shape"] == shape and base is not None:
                 entry["improvement"] = improvement(entry["score_mean"], base["score_mean"])
-                entry["improvement_symdiff"] = (-improvement(entry["symdiff_mean"], base["symdiff_mean"])
-                                                if base["symdiff_mean"] else float("nan"))
+                entry["improvement_symdiff"] = _area_gain(entry["symdiff_mean"], base["symdiff_mean"])
     return [e for e in summary if e["method"] in methods]
 
 

@@ -41,6 +41,7 @@ class UnitSpec:
     task: TaskConfig
     method_kwargs: dict = field(default_factory=dict)
     run_dir: str = ""
+    train_sheet: SheetConfig | None = None  # prepare/train under this sheet (default: ``sheet``)
 
     def key(self) -> str:
         blob = json.dumps({
@@ -48,6 +49,7 @@ class UnitSpec:
             "points": self.contour.points.round(9).tolist(), "method": self.method, "episodes": self.episodes,
             "seed": self.seed, "sheet": asdict(self.sheet), "task": asdict(self.task),
             "kwargs": self.method_kwargs,
+            "train_sheet": asdict(self.train_sheet) if self.train_sheet else None,
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
@@ -65,15 +67,22 @@ def run_unit(spec: UnitSpec) -> dict:
     from baselines.registry import make_policy
 
     start = time.perf_counter()
-    backend = make_backend(spec.backend, spec.sheet)
-    task = CuttingTask(spec.contour, spec.sheet, spec.task, seed=spec.seed)
+    # The policy is prepared on the nominal sheet and tested on ``spec.sheet`` (robustness studies);
+    # both cut the nominal task's segment order.
+    train_sheet = spec.train_sheet or spec.sheet
+    train_backend = make_backend(spec.backend, train_sheet)
+    train_task = CuttingTask(spec.contour, train_sheet, spec.task, seed=spec.seed)
+    same = train_sheet == spec.sheet
+    backend = train_backend if same else make_backend(spec.backend, spec.sheet)
+    task = train_task if same else CuttingTask(spec.contour, spec.sheet, spec.task, seed=spec.seed,
+                                               order=train_task.choose_order())
     policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
         else make_policy(spec.method)
     if hasattr(policy, "run_dir") and spec.run_dir:
         policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.key()}"
     rows, prepare_error = [], None
     try:
-        policy.prepare(task, backend)
+        policy.prepare(train_task, train_backend)
     except SimulationUnstable as err:
         prepare_error = f"failed: {err}"
     prepare_s = time.perf_counter() - start
