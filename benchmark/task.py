@@ -65,6 +65,7 @@ class Observation:
     Attributes:
         step, n_steps: index of this step and the episode's number of steps.
         segment_position, n_segments: current segment in the cutting order.
+        segment_step, segment_steps: index of this step within its segment and the segment's steps.
         scissors: (2,) where the scissors are about to cut.
         direction: (2,) unit cutting direction at the scissors.
         pinch_point: (2,) the current pinch point, or None.
@@ -79,6 +80,8 @@ class Observation:
     n_steps: int
     segment_position: int
     n_segments: int
+    segment_step: int
+    segment_steps: int
     scissors: np.ndarray
     direction: np.ndarray
     pinch_point: np.ndarray | None
@@ -141,8 +144,8 @@ class CuttingTask:
         self.seed = seed
         self.trajectory: Trajectory = build_trajectory(contour, max_points=self.task_config.max_points)
         self.n_segments = len(self.trajectory.segments)
-        if order is not None and sorted(order) != list(range(self.n_segments)):
-            raise InvalidInput(f"invalid segment order {order!r}; valid: a permutation of 0..{self.n_segments - 1}")
+        if order is not None and (len(set(order)) != len(order) or not set(order) <= set(range(self.n_segments))):
+            raise InvalidInput(f"invalid segment order {order!r}; valid: distinct segments of 0..{self.n_segments - 1}")
         self._order = tuple(order) if order is not None else None
         rng = np.random.default_rng(seed)
         candidates = np.flatnonzero(~clip_mask(self.config))
@@ -162,6 +165,10 @@ class CuttingTask:
             self._order = tuple(range(self.n_segments)) if own else reference_order(
                 self.contour, self.config, self.task_config)
         return self._order
+
+    def local(self, segment_index: int) -> CuttingTask:
+        """The same task cutting only one segment (the seed paper's local training, step 3)."""
+        return CuttingTask(self.contour, self.config, self.task_config, self.seed, order=(segment_index,))
 
     # -- schedule ----------------------------------------------------------------------
     def schedule(self) -> list[Step]:
@@ -191,6 +198,9 @@ class Episode:
         self.track = task.task_config.track_cut_path if track_cut_path is None else track_cut_path
         task.choose_order()
         self.steps = task.schedule()
+        positions = [s.segment_position for s in self.steps]
+        self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
+        self._segment_steps = [positions.count(p) for p in positions]
 
     def reset(self, seed: int | None = None, pinch_point=None) -> Observation:
         self.backend.reset(seed)
@@ -246,7 +256,9 @@ class Episode:
         self._rest = rest
         return Observation(
             step=self.t, n_steps=len(self.steps), segment_position=step.segment_position,
-            n_segments=task.n_segments, scissors=scissors.copy(), direction=direction,
+            n_segments=len(task.order), segment_step=self._segment_step[min(self.t, len(self.steps) - 1)],
+            segment_steps=self._segment_steps[min(self.t, len(self.steps) - 1)],
+            scissors=scissors.copy(), direction=direction,
             pinch_point=None if self._pinch is None else self._pinch.copy(),
             pinch_displacement=b.pinch_displacement(), fiducials=positions[task.fiducial_ids].copy(),
             fiducials_rest=rest[task.fiducial_ids].copy(), marked_error=nearest - scissors,
@@ -282,7 +294,8 @@ class Episode:
         cut_path = None
         symdiff = float("nan")
         if self.track:
-            per_segment = {k: np.asarray(v) for k, v in self._paths.items()}
+            per_segment = {k: np.asarray(self._paths.get(k, np.zeros((0, 2)))).reshape(-1, 2)
+                           for k in range(self.task.n_segments)}
             cut_path = reassemble_cut_path(per_segment, self.task.trajectory)
             symdiff = self.task.symdiff(cut_path)
         return EpisodeResult(score=score, symdiff=symdiff, steps=self.t, updates=state.updates,
