@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import platform
 import shlex
 import subprocess
@@ -35,6 +36,10 @@ from .task import TaskConfig
 
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "episode", "seed", "score", "symdiff", "status", "steps",
                   "updates", "refused_moves", "pinch_points", "wall_s"]
+# Noise-free episodes are deterministic, so repeats only matter with noise; MuJoCo episodes cost
+# ~0.7 s each, and 5 keep the default mujoco study within 10 minutes on 2 cores.
+DEFAULT_EPISODES = {"spring": 20, "mujoco": 5}
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 PACKAGES = ["numpy", "numba", "scipy", "shapely", "mujoco", "dm_control", "gymnasium", "torch",
             "stable_baselines3", "sb3_contrib", "gauze-tensioning-benchmark"]
 
@@ -47,13 +52,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--backend", default="spring", help=f"physics backend: {', '.join(BACKENDS)}")
     parser.add_argument("--shapes", default="1-17", help="contour ids, e.g. 1-17 or 1,4,11-13")
     parser.add_argument("--methods", default="no-tension,fixed,analytic", help=f"comma list of {', '.join(METHODS)}")
-    parser.add_argument("--episodes", type=int, default=20, help="test episodes per shape and method")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help=f"test episodes per shape and method (default: {DEFAULT_EPISODES})")
     parser.add_argument("--seed", type=int, default=0, help="base seed: episode e uses seed + e")
     parser.add_argument("--out", default=None, help="output directory (default results/<backend>)")
     parser.add_argument("--contours", default=None, help="contour JSON file (project schema or 2017 design grid)")
     parser.add_argument("--candidates", type=int, default=30, help="candidate pinch points of fixed/analytic/drl")
     parser.add_argument("--order", default="best", help="segment order: best (permutation search) or own")
-    parser.add_argument("--workers", type=int, default=1, help="processes to spread units over")
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                        help=f"processes to spread units over (default {DEFAULT_WORKERS}: the CPUs, at most 2)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     add_sheet_args(parser)
     return parser
@@ -85,6 +92,8 @@ def resolve(args: argparse.Namespace):
     from baselines.registry import parse_methods
 
     check_backend(args.backend)
+    if args.episodes is None:
+        args.episodes = DEFAULT_EPISODES[args.backend]
     methods = parse_methods(args.methods)
     if "no-tension" not in methods:
         methods = ["no-tension"] + methods  # improvements need the baseline

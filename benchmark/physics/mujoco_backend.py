@@ -1,0 +1,286 @@
+"""The `mujoco` backend: the gauze as a MuJoCo flex (models/gauze/), cut at run time.
+
+Physics: a flexcomp grid whose edges are soft length constraints (the 2017
+springs as constraints), clipped vertices pinned to the world, a mocap pinch
+holding the grabbed vertices through connect equalities, Stokes drag of the
+medium for the 2017 sheet's quasi-static settling. Geometry in and out is in
+the sheet frame (sim units); metres exist only inside, through
+:data:`~benchmark.physics.mujoco_model.SCALE`. One :meth:`MujocoBackend.update`
+is ``MujocoOptions.substeps(config)`` MuJoCo steps covering ``config.dt``: 4 steps of 4 ms
+at the default dt = 0.016 s.
+
+Cutting: MuJoCo has no cut, so a cut removes edges: each removed edge is marked
+rigid in ``flexedge_rigid``, which drops its length constraint (and any
+passive edge force) from the solver; per-edge, the rest of the flex is
+untouched. Rule "all" removes every edge touching a cut vertex, rule "owned"
+(the 2017 default) only the edges the vertex owns, i.e. those to neighbours
+with a lower row-major index. A triangle that lost an edge is collapsed onto
+one vertex in ``flex_elem`` so that no cut part of the mesh is drawn. A vertex
+is alive while it is uncut and keeps at least one edge; dead vertices carry
+their own weight (``xfrc_applied``), like the 2017 code's removed vertices that
+are no longer integrated.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import mujoco
+import numpy as np
+
+from ..config import SheetConfig
+from ..errors import InvalidInput, SimulationUnstable
+from .base import Backend, SheetState, check_move, check_on_sheet, clip_mask, rest_grid
+from .mujoco_layout import SheetLayout, build_layout
+from .mujoco_model import SCALE, MujocoOptions, compile_model
+
+_MODEL_CACHE: dict[tuple[SheetConfig, MujocoOptions], tuple[mujoco.MjModel, SheetLayout]] = {}
+_SETTLED_CACHE: dict[tuple[SheetConfig, MujocoOptions], dict] = {}
+PINCH_ALPHA = 0.35  # opacity of the pinch sphere while it holds the sheet
+_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+_FLAGS = ("intact", "cut", "alive")
+_WARNING_NAMES = {int(w): w.name for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"}
+
+
+def _compiled(config: SheetConfig, options: MujocoOptions) -> tuple[mujoco.MjModel, SheetLayout]:
+    """The compiled model and its layout for a config (noise does not change the model)."""
+    key = (config.replace(noise_sigma=0.0), options)
+    if key not in _MODEL_CACHE:
+        model = compile_model(config, options)
+        _MODEL_CACHE[key] = (model, build_layout(model, config))
+    return _MODEL_CACHE[key]
+
+
+class MujocoBackend(Backend):
+    """MuJoCo flex gauze behind the Backend protocol; deterministic for a given seed.
+
+    ``model`` and ``data`` are this instance's own MjModel / MjData (the model is
+    edited at run time by cuts and pinches), exposed for rendering.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, config: SheetConfig | None = None, options: MujocoOptions | None = None):
+        super().__init__(config)
+        self.options = options or MujocoOptions()
+        self._substeps = self.options.substeps(self.config)
+        model, self.layout = _compiled(self.config, self.options)
+        self.model = copy.copy(model)
+        self.data = mujoco.MjData(self.model)
+        self.rows, self.cols = self.config.rows, self.config.cols
+        self.rest = rest_grid(self.config)
+        self.clipped = clip_mask(self.config)
+        span = slice(self.layout.edge_adr, self.layout.edge_adr + self.layout.n_edges)
+        self._edge_span = span
+        self._rigid0 = self.model.flexedge_rigid[span] | self.layout.diagonal  # only the 2017 springs constrain
+        self._rgba0 = self.model.site_rgba[self.layout.scissors_site].copy()
+        self._weight = self.layout.vertex_mass * -self.model.opt.gravity[2]  # N, per vertex
+        lo = np.asarray(self.config.wall_lo) - self.config.span
+        hi = np.asarray(self.config.wall_hi) + self.config.span
+        self._bounds = (lo, hi)
+        self.reset(0)
+
+    # -- lifecycle -----------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        m, d, n = self.model, self.data, self.config.n_vertices
+        mujoco.mj_resetData(m, d)
+        self.intact = np.ones(self.layout.n_edges, dtype=bool)
+        self.cut = np.zeros(n, dtype=bool)
+        self.alive = np.ones(n, dtype=bool)
+        self.pinched = np.zeros(n, dtype=bool)
+        self.release()
+        self.updates = 0
+        self._rng = np.random.default_rng(seed)
+        self._apply_edges()
+        self.set_scissors(None, None)
+        mujoco.mj_forward(m, d)
+
+    def settle(self) -> None:
+        cfg = self.config
+        key = (cfg, self.options)
+        cacheable = cfg.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
+        if cacheable and key in _SETTLED_CACHE:
+            self._restore(_SETTLED_CACHE[key])
+            return
+        scissors = self._scissors
+        self._scissors = None
+        for _ in range(cfg.settle_updates):
+            self.update()
+        self._scissors = scissors
+        if cacheable:
+            _SETTLED_CACHE[key] = self._snapshot()
+
+    def _snapshot(self) -> dict:
+        state = np.empty(mujoco.mj_stateSize(self.model, _STATE_SPEC))
+        mujoco.mj_getState(self.model, self.data, state, _STATE_SPEC)
+        snap = {name: getattr(self, name).copy() for name in _FLAGS}
+        snap.update(state=state, updates=self.updates)
+        return snap
+
+    def _restore(self, snap: dict) -> None:
+        mujoco.mj_setState(self.model, self.data, snap["state"], _STATE_SPEC)
+        for name in _FLAGS:
+            setattr(self, name, snap[name].copy())
+        self.updates = int(snap["updates"])
+        self._apply_edges()
+
+    # -- geometry --------------------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        """(N, 3) float64, current vertex positions in the sheet frame, sim units."""
+        pos = self.layout.base.copy()
+        pos[self.layout.free] += self.data.qpos[self.layout.qpos_index] / SCALE
+        return pos
+
+    def _free_dofs(self, mask: np.ndarray) -> np.ndarray:
+        """qvel addresses (K, 3) of the free vertices selected by a (N,) mask."""
+        return self.layout.qpos_index[mask[self.layout.free]]
+
+    # -- tensioning arm --------------------------------------------------------------
+    def pinch(self, x: float, y: float) -> int:
+        check_on_sheet(self.config, x, y, "pinch point")
+        self.release()
+        pos = self.positions()
+        d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
+        grabbed = (d2 < self.config.pinch_radius_at**2) & self.alive & ~self.clipped
+        if not grabbed.any():
+            raise InvalidInput(
+                f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet; valid: a point over the gauze"
+            )
+        anchor = np.array([x, y, pos[grabbed, 2].mean()])
+        self.data.mocap_pos[self.layout.pinch_mocap] = anchor * SCALE
+        eqs = self.layout.pinch_eq[grabbed]
+        self.model.eq_data[eqs, 0:3] = 0.0  # on the vertex: its body origin
+        self.model.eq_data[eqs, 3:6] = (pos[grabbed] - anchor) * SCALE  # on the pinch: where the vertex is now
+        self.data.eq_active[eqs] = 1
+        self.data.qvel[self._free_dofs(grabbed)] = 0.0
+        self.model.site_rgba[self.layout.pinch_site, 3] = PINCH_ALPHA
+        self.pinched = grabbed
+        self._displacement = np.zeros(3)
+        return int(grabbed.sum())
+
+    def release(self) -> None:
+        if self.pinched.any():
+            self.data.eq_active[self.layout.pinch_eq[self.pinched]] = 0
+            self.data.qvel[self._free_dofs(self.pinched)] = 0.0  # let go at rest, as the 2017 code does
+        self.model.site_rgba[self.layout.pinch_site, 3] = 0.0
+        self.pinched = np.zeros(self.config.n_vertices, dtype=bool)
+        self._displacement = np.zeros(3)
+
+    def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
+        check_move(dx, dy, dz)
+        if not self.pinched.any():
+            return False
+        move = np.array([dx, dy, dz], dtype=np.float64)
+        total = self._displacement + move
+        if np.linalg.norm(total) > self.config.max_pinch_displacement:
+            return False
+        self.data.mocap_pos[self.layout.pinch_mocap] += move * SCALE
+        self._displacement = total
+        return True
+
+    def pinch_displacement(self) -> np.ndarray:
+        return self._displacement.copy()
+
+    # -- scissors and stepping ---------------------------------------------------------
+    def set_scissors(self, x: float | None, y: float | None) -> None:
+        rgba = self.model.site_rgba[self.layout.scissors_site]
+        if x is None or y is None:
+            self._scissors = None
+            rgba[3] = 0.0  # lifted: not drawn
+            return
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise InvalidInput(f"non-finite scissors position ({x!r}, {y!r}); valid: finite numbers")
+        self._scissors = (float(x), float(y))
+        pos = self.positions()
+        nearest = np.argmin((pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2)
+        self.data.mocap_pos[self.layout.scissors_mocap] = np.array([x, y, pos[nearest, 2]]) * SCALE
+        rgba[:] = self._rgba0
+
+    def update(self) -> None:
+        """One update: scissors cut, ``substeps`` MuJoCo steps (config.dt in all), noise, tearing, checks."""
+        cfg = self.config
+        if self._scissors is not None:
+            self._cut_at(*self._scissors)
+        mujoco.mj_step(self.model, self.data, nstep=self._substeps)
+        self.updates += 1
+        if cfg.noise_sigma > 0:
+            noise = self._rng.normal(0.0, cfg.noise_sigma, (cfg.n_vertices, 3))
+            shaken = self.alive & ~self.clipped & ~self.pinched
+            self.data.qpos[self._free_dofs(shaken)] += noise[shaken] * SCALE
+        self._tear()
+        self._check()
+
+    def _cut_at(self, x: float, y: float) -> None:
+        """Cut every alive, unheld vertex whose current xy lies within the cut radius of (x, y)."""
+        pos = self.positions()
+        d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
+        hit = (d2 < self.config.cut_radius_at**2) & self.alive & ~self.clipped & ~self.pinched
+        if not hit.any():
+            return
+        self.cut |= hit
+        edges = self.layout.edges
+        if self.config.cut_rule == "all":
+            lost = hit[edges[:, 0]] | hit[edges[:, 1]]
+        else:
+            lost = hit[self.layout.edge_owner]
+        self.intact &= ~(lost & ~self.layout.diagonal)
+        self._apply_edges()
+
+    def _tear(self) -> None:
+        """Remove edges stretched beyond the tear length (the 2017 springs' rule)."""
+        pos = self.positions()
+        edges = self.layout.edges
+        length = np.linalg.norm(pos[edges[:, 0]] - pos[edges[:, 1]], axis=1)
+        torn = self.intact & ~self.layout.diagonal & (length > self.config.tear_length_at)
+        if torn.any():
+            self.intact &= ~torn
+            self._apply_edges()
+
+    def _apply_edges(self) -> None:
+        """Push the intact-spring mask into the model: constraints, drawn triangles, alive vertices.
+
+        A diagonal counts as intact while the four springs of its cell are, so a triangle is drawn
+        exactly while its whole cell is uncut.
+        """
+        m, lay = self.model, self.layout
+        self.intact[lay.diagonal_ids] = self.intact[lay.diagonal_cell].all(axis=1)
+        m.flexedge_rigid[self._edge_span] = self._rigid0 | ~self.intact
+        broken = ~self.intact[lay.elem_edges].all(axis=1)
+        elem = lay.elem_verts.copy()
+        elem[broken] = elem[broken, :1]  # collapse onto the first vertex: zero area, not drawn
+        m.flex_elem[lay.elem_adr : lay.elem_adr + elem.size] = elem.ravel()
+        degree = np.bincount(lay.edges[self.intact & ~lay.diagonal].ravel(), minlength=self.config.n_vertices)
+        died = self.alive & (self.cut | (degree == 0))
+        self.alive &= ~died
+        dead_free = ~self.alive & lay.free
+        self.data.xfrc_applied[:, 2] = 0.0
+        self.data.xfrc_applied[lay.body[dead_free], 2] = self._weight[dead_free]
+        died_free = died & lay.free
+        if died_free.any():
+            self.data.qvel[self._free_dofs(died_free)] = 0.0
+
+    def _check(self) -> None:
+        """Raise SimulationUnstable on a MuJoCo warning, a non-finite state or a vertex that flew away."""
+        warned = [f"{_WARNING_NAMES[i]} x{w.number}" for i, w in enumerate(self.data.warning) if w.number > 0]
+        where = f"mujoco backend unstable at update {self.updates}"
+        if warned:
+            raise SimulationUnstable(f"{where}: MuJoCo warning {', '.join(warned)}")
+        pos = self.positions()
+        if not np.isfinite(pos).all():
+            raise SimulationUnstable(f"{where}: non-finite vertex positions")
+        lo, hi = self._bounds
+        away = ((pos < lo) | (pos > hi)).any(axis=1)
+        if away.any():
+            v = int(np.flatnonzero(away)[0])
+            raise SimulationUnstable(f"{where}: vertex {v} flew away to {np.round(pos[v], 1).tolist()}")
+
+    def state(self) -> SheetState:
+        return SheetState(
+            rows=self.rows, cols=self.cols, rest=self.rest.copy(), positions=self.positions(),
+            alive=self.alive.copy(), cut=self.cut.copy(), clipped=self.clipped.copy(),
+            pinched=self.pinched.copy(), time=self.updates * self.config.dt, updates=self.updates,
+        )  # fmt: skip
+
+    @property
+    def time(self) -> float:
+        return self.updates * self.config.dt
