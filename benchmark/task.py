@@ -12,6 +12,7 @@ policy may re-pinch (multiple pinch points, the seed paper's MDRL).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,7 +74,7 @@ class Observation:
         fiducials: (F, 3) current positions of the task's fiducial vertices.
         fiducials_rest: (F, 3) their rest positions.
         marked_error: (2,) from the scissors to the nearest not-yet-cut point of the
-            contour as marked on the (deformed) gauze.
+            contour as marked on the (deformed) gauze (computed on first access).
     """
 
     step: int
@@ -88,7 +89,16 @@ class Observation:
     pinch_displacement: np.ndarray
     fiducials: np.ndarray
     fiducials_rest: np.ndarray
-    marked_error: np.ndarray
+    positions: np.ndarray = field(repr=False, default=None)  # (N, 3) the sheet now, a copy
+    remaining: np.ndarray = field(repr=False, default=None)  # (K, 2) trajectory points not yet cut
+    config: SheetConfig = field(repr=False, default=None)
+
+    @functools.cached_property
+    def marked_error(self) -> np.ndarray:
+        if self.remaining is None or not len(self.remaining):
+            return np.zeros(2)
+        marked = world_points(self.positions, self.config, self.remaining)
+        return marked[np.argmin(np.linalg.norm(marked - self.scissors, axis=1))] - self.scissors
 
     def vector(self, spacing: float = 20.0, max_displacement: float = 50.0) -> np.ndarray:
         """The RL state of the seed paper, scaled to O(1): (1 + 3 F + 3,) float64.
@@ -201,6 +211,16 @@ class Episode:
         positions = [s.segment_position for s in self.steps]
         self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
         self._segment_steps = [positions.count(p) for p in positions]
+        self._directions = [self._direction(s) for s in self.steps]
+        self._fiducials_rest = backend.state().rest[task.fiducial_ids]
+
+    def _direction(self, step: Step) -> np.ndarray:
+        """(2,) unit cutting direction at the step's first point (along its segment)."""
+        seg = self.task.trajectory.segments[step.segment_index].points
+        k = int(np.argmin(np.linalg.norm(seg - step.points[0], axis=1)))
+        direction = seg[k + 1] - seg[k] if k + 1 < len(seg) else seg[-1] - seg[0]
+        norm = np.linalg.norm(direction)
+        return direction / norm if norm > 0 else np.array([1.0, 0.0])
 
     def reset(self, seed: int | None = None, pinch_point=None) -> Observation:
         self.backend.reset(seed)
@@ -239,29 +259,18 @@ class Episode:
             self.pinch_points.append((step.segment_position, float(point[0]), float(point[1])))
 
     def observe(self) -> Observation:
-        b, task = self.backend, self.task
-        positions = b.state().positions
-        step = self.steps[min(self.t, len(self.steps) - 1)]
-        scissors = step.points[0]
-        seg = task.trajectory.segments[step.segment_index].points
-        direction = seg[-1] - seg[0] if len(seg) > 1 else np.array([1.0, 0.0])
-        k = int(np.argmin(np.linalg.norm(seg - scissors, axis=1)))
-        if k + 1 < len(seg):
-            direction = seg[k + 1] - seg[k]
-        direction = direction / max(np.linalg.norm(direction), 1e-12)
-        remaining = self._remaining[self._consumed:]
-        marked = world_points(positions, task.config, remaining) if len(remaining) else scissors[None]
-        nearest = marked[np.argmin(np.linalg.norm(marked - scissors, axis=1))]
-        rest = b.state().rest if not hasattr(self, "_rest") else self._rest
-        self._rest = rest
+        task = self.task
+        k = min(self.t, len(self.steps) - 1)
+        step = self.steps[k]
+        positions = self.backend.positions()
         return Observation(
             step=self.t, n_steps=len(self.steps), segment_position=step.segment_position,
-            n_segments=len(task.order), segment_step=self._segment_step[min(self.t, len(self.steps) - 1)],
-            segment_steps=self._segment_steps[min(self.t, len(self.steps) - 1)],
-            scissors=scissors.copy(), direction=direction,
+            n_segments=len(task.order), segment_step=self._segment_step[k], segment_steps=self._segment_steps[k],
+            scissors=step.points[0].copy(), direction=self._directions[k].copy(),
             pinch_point=None if self._pinch is None else self._pinch.copy(),
-            pinch_displacement=b.pinch_displacement(), fiducials=positions[task.fiducial_ids].copy(),
-            fiducials_rest=rest[task.fiducial_ids].copy(), marked_error=nearest - scissors,
+            pinch_displacement=self.backend.pinch_displacement(), fiducials=positions[task.fiducial_ids],
+            fiducials_rest=self._fiducials_rest.copy(), positions=positions,
+            remaining=self._remaining[self._consumed:].copy(), config=task.config,
         )  # fmt: skip
 
     def step(self, action) -> Observation | None:
@@ -302,14 +311,26 @@ class Episode:
                              refused_moves=self.refused, pinch_points=list(self.pinch_points),
                              cut_path=cut_path, state=state if with_state else None)
 
-    def run(self, policy, seed: int | None = None) -> EpisodeResult:
-        """Run a whole episode with a policy (None = no tension)."""
+    def run(self, policy, seed: int | None = None, observer=None) -> EpisodeResult:
+        """Run a whole episode with a policy (None = no tension).
+
+        ``observer``, when given, is called as ``observer(episode, phase)`` after the
+        reset ("reset"), after every step ("step") and once the episode is over
+        ("end"); recordings and videos (:mod:`benchmark.video`) hook in this way.
+        """
         provider = None if policy is None else policy.pinch_point
         obs = self.reset(seed, pinch_point=provider)
+        if observer is not None:
+            observer(self, "reset")
         while not self.done:
             action = np.zeros(3) if policy is None else policy.act(obs)
             obs = self.step(action)
-        return self.result()
+            if observer is not None:
+                observer(self, "step")
+        result = self.result()
+        if observer is not None:
+            observer(self, "end")
+        return result
 
 
 _ORDER_CACHE: dict[tuple, tuple[int, ...]] = {}

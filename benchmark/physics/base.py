@@ -144,6 +144,10 @@ class Backend(abc.ABC):
     def state(self) -> SheetState:
         """A copy of the current sheet state."""
 
+    def positions(self) -> np.ndarray:
+        """(N, 3) float64, a copy of the current positions, sim units (cheaper than state())."""
+        return self.state().positions
+
     @property
     def time(self) -> float:
         return self.state().time

@@ -152,6 +152,9 @@ class SpringBackend(Backend):
             pinched=self.pinched.copy(), time=self.updates * self.config.dt, updates=self.updates,
         )  # fmt: skip
 
+    def positions(self) -> np.ndarray:
+        return self.pos.copy()
+
     @property
     def time(self) -> float:
         return self.updates * self.config.dt
