@@ -31,8 +31,10 @@ from .contours import BUILTIN_CONTOURS, load_contours, parse_shapes
 from .errors import InvalidInput
 from .io import check_writable_dir, write_csv_atomic, write_json_atomic
 from .physics import BACKENDS, check_backend
+from .render import RenderUnavailable
 from .runner import UnitSpec, run_units
 from .task import TaskConfig
+from .video import add_media_args, media_from_args
 
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "episode", "seed", "score", "symdiff", "status", "steps",
                   "updates", "refused_moves", "pinch_points", "wall_s"]
@@ -63,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"processes to spread units over (default {DEFAULT_WORKERS}: the CPUs, at most 2)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     add_sheet_args(parser)
+    add_media_args(parser)
     return parser
 
 
@@ -119,7 +122,14 @@ def main(argv: list[str] | None = None) -> int:
     command = "python -m benchmark.run " + shlex.join(argv)
     with exit_on_user_error():
         out, shapes, methods, sheet, task, specs = resolve(args)
+        media = media_from_args(args)  # InvalidInput: unknown camera, bad size, unwritable --record/--video
         check_writable_dir(out)
+        gl_error = None
+        try:
+            media.check_gl()  # picks EGL or OSMesa before MuJoCo is imported
+        except RenderUnavailable as err:
+            gl_error, media = err, media.without_video()  # the study still runs and writes its results
+        specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
         began = time.perf_counter()
         units = run_units(specs, out, workers=args.workers, progress=not args.no_progress)
         wall = time.perf_counter() - began
@@ -141,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
         failed = sum(r["status"] != "ok" for r in rows)
         print(f"wrote {out}/table.md ({len(rows)} episodes, {failed} failed) in {wall:.1f} s")
         print(report.table_markdown(summary, methods, title, command).split("## Improvement over no-tension, geo")[0])
+        for message in dict.fromkeys(m for unit in units for m in unit.get("media_errors", [])):
+            print(f"warning: {message}", file=sys.stderr)
+        if gl_error is not None:
+            raise RenderUnavailable(f"{gl_error}; the results were written without videos")  # exit status 2
     return 0
 
 

@@ -26,6 +26,7 @@ from .errors import BenchmarkError, SimulationUnstable
 from .io import write_json_atomic
 from .physics import make_backend
 from .task import CuttingTask, Episode, TaskConfig
+from .video import MediaOptions, episode_name
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,7 @@ class UnitSpec:
     method_kwargs: dict = field(default_factory=dict)
     run_dir: str = ""
     train_sheet: SheetConfig | None = None  # prepare/train under this sheet (default: ``sheet``)
+    media: MediaOptions | None = None  # recordings / videos of the test episodes; not part of the key
 
     def key(self) -> str:
         blob = json.dumps({
@@ -87,25 +89,31 @@ def run_unit(spec: UnitSpec) -> dict:
         prepare_error = f"failed: {err}"
     prepare_s = time.perf_counter() - start
     episode = Episode(task, backend)
+    media_errors: list[str] = []
     for e in range(spec.episodes):
         row = _episode_row(spec, e, spec.seed + e)
         began = time.perf_counter()
         if prepare_error:
             row.update(status=prepare_error, score=float("nan"), symdiff=float("nan"))
         else:
+            observer = spec.media.observer(episode_name(spec.backend, spec.contour.id, spec.method, e,
+                                                        spec.seed + e), spec.sheet) if spec.media else None
             try:
-                result = episode.run(policy, seed=spec.seed + e)
+                result = episode.run(policy, seed=spec.seed + e, observer=observer)
                 row.update(status="ok", score=result.score, symdiff=result.symdiff, steps=result.steps,
                            updates=result.updates, refused_moves=result.refused_moves,
                            pinch_points=json.dumps(result.pinch_points))
             except SimulationUnstable as err:
                 row.update(status=f"failed: {err}", score=float("nan"), symdiff=float("nan"))
+            finally:
+                if observer is not None:
+                    media_errors += [m for m in observer.close() if m not in media_errors]
         row["wall_s"] = round(time.perf_counter() - began, 4)
         rows.append(row)
     describe = policy.describe() if hasattr(policy, "describe") else {}
     return {"key": spec.key(), "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
-            "policy": describe, "rows": rows}
+            "policy": describe, "rows": rows, "media_errors": media_errors}
 
 
 def _guarded(spec: UnitSpec) -> dict:
