@@ -8,7 +8,11 @@ cut the same task) and writes into ``--out``:
   (Kendall's tau per shape, Spearman's rho over every (shape, method) improvement); and a static
   deformation check: the same pinch pulls on both settled sheets, the RMS difference of the
   displacement fields in sim units next to each backend's own RMS displacement.
-- ``compare.csv`` and the two runs' folders ``spring/`` and ``mujoco/`` (resumable like benchmark.run).
+- ``compare.csv``.
+
+The episodes run as the units of benchmark.run under ``--runs DIR/<backend>`` (default
+``results/<backend>``): units are keyed by their settings, so those a benchmark.run with the same
+settings already finished are reused, and an interrupted comparison resumes.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from .config import SheetConfig
 from .contours import BUILTIN_CONTOURS, load_contours, parse_shapes
 from .io import check_writable_dir, write_csv_atomic, write_text_atomic
 from .physics import make_backend
+from .run import DEFAULT_WORKERS
 from .runner import UnitSpec, run_units
 from .task import TaskConfig
 
@@ -104,7 +109,8 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
         cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a",
                   "**disagree**" if flip or (np.isfinite(tau) and tau < 1) else ""]
         lines.append("| " + " | ".join(cells) + " |")
-    mean_tau = np.nanmean(list(taus.values())) if taus else float("nan")
+    finite = [t for t in taus.values() if np.isfinite(t)]
+    mean_tau = float(np.mean(finite)) if finite else float("nan")
     lines += ["", (f"Rank agreement: mean Kendall tau over shapes {mean_tau:+.2f}; "
                    f"Spearman rho over all (shape, method) improvements {rho:+.2f}."), "",
               "## Static deformation check", "",
@@ -129,8 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--candidates", type=int, default=30)
     parser.add_argument("--contours", default=None)
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     parser.add_argument("--out", default="results/compare")
+    parser.add_argument("--runs", default="results", help="root of the per-backend unit folders")
     parser.add_argument("--no-progress", action="store_true")
     add_sheet_args(parser)
     args = parser.parse_args(argv)
@@ -145,9 +152,11 @@ def main(argv: list[str] | None = None) -> int:
         summaries, rows = {}, []
         for backend in BACKEND_PAIR:
             specs = [UnitSpec(backend, contours[s], m, args.episodes, args.seed, sheet, TaskConfig(),
-                              {} if m == "no-tension" else {"n_candidates": args.candidates}, str(out / backend))
+                              {} if m == "no-tension" else {"n_candidates": args.candidates},
+                              str(Path(args.runs) / backend))
                      for s in shapes for m in methods]
-            units = run_units(specs, Path(out / backend), workers=args.workers, progress=not args.no_progress)
+            units = run_units(specs, check_writable_dir(Path(args.runs) / backend), workers=args.workers,
+                              progress=not args.no_progress)
             backend_rows = [r for u in units for r in u["rows"]]
             rows += backend_rows
             summaries[backend] = report.summarise(backend_rows, shapes, methods)

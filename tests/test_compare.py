@@ -53,3 +53,15 @@ def test_static_check_spring_against_mujoco_is_finite():
     for row in rows:
         assert np.isfinite([row["rms_diff"], row["rms_spring"], row["rms_mujoco"]]).all()
         assert row["rms_mujoco"] > 0.5
+
+
+def test_compare_cli_runs_both_backends(tmp_path):
+    from benchmark.compare import main
+
+    args = ["--shapes", "11", "--methods", "no-tension,fixed", "--episodes", "1", "--candidates", "2",
+            "--rows", "10", "--cols", "10", "--out", str(tmp_path / "cmp"), "--runs", str(tmp_path / "runs"),
+            "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    text = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| 11 |" in text and "Static deformation check" in text
+    assert len(list((tmp_path / "runs" / "mujoco" / "units").iterdir())) == 2
