@@ -10,6 +10,8 @@ METHODS = {
     "no-tension": ("baselines.no_tension", "NoTension"),
     "fixed": ("baselines.fixed", "Fixed"),
     "analytic": ("baselines.analytic", "Analytic"),
+    "drl": ("baselines.drl", "DRL"),
+    "mdrl": ("baselines.mdrl", "MDRL"),
 }
 
 

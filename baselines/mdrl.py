@@ -1,0 +1,182 @@
+"""Multiple-pinch-point DRL, MDRL (Nguyen et al. 2019, Sec. 3): one pinch point per segment.
+
+``prepare(task, backend)`` follows the paper's four steps:
+
+1. Candidates: the sheet's free vertices that do not conflict with the cut (outside the band
+   around the contour of :func:`baselines.candidates.band_width`), grouped per segment: a vertex is
+   a candidate of segment i when it lies within ``delta`` of the segment (Eq. 4). The paper's
+   delta (50 with more than 2 segments, else 100) is measured here from the band's edge, because
+   the band itself is about 52 units wide.
+2. Pruning: direct grid neighbours of a kept candidate are dropped; 30 candidates are drawn per
+   segment (10 with more than 2 segments).
+3. Local training: a TRPO policy (the DRL baseline's settings) is trained for a candidate on its
+   segment alone (:meth:`benchmark.task.CuttingTask.local`). As in the paper only the last
+   segment of the cutting order is tensioned by DRL, the other pinch points are held fixed, so
+   only the last segment's candidates are trained.
+4. The cutting order is the task's (the best no-tension permutation, the paper's step 4); then
+   combinations of one candidate per segment cut the whole contour and the best score wins.
+   Every combination is tried when there are at most ``max_combinations``; otherwise a seeded
+   random subset of that size (always containing each segment's best fixed candidate paired
+   with every trained policy) is tried. The paper tries all.
+
+With ``run_dir`` set, the trained candidates are checkpointed (resumable, like DRL) and the
+chosen plan is written to ``config.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from benchmark.errors import BenchmarkError
+from benchmark.io import write_json_atomic
+from benchmark.physics.base import clip_mask, rest_grid
+from benchmark.task import CuttingTask, Episode, Observation
+
+from . import drl
+from .base import ScriptedPolicy
+from .candidates import band_width
+
+
+def segment_candidates(task: CuttingTask, segment_index: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Steps 1-2 for one segment: (k, 2) candidate pinch points, sim units, k <= n."""
+    cfg = task.config
+    rest = rest_grid(cfg)[:, :2]
+    margin = cfg.pinch_radius_at
+    inside = np.all((rest >= cfg.sheet_min + margin) & (rest <= cfg.sheet_max - margin), axis=1)
+    free = inside & ~clip_mask(cfg)
+    clear = cKDTree(task.trajectory.dense).query(rest)[0] > band_width(cfg)
+    n_segments = len(task.order)
+    delta = band_width(cfg) + (50.0 if n_segments > 2 else 100.0)
+    near = cKDTree(task.trajectory.segments[segment_index].points).query(rest)[0] <= delta
+    ids = np.flatnonzero(free & clear & near)
+    kept: list[int] = []
+    blocked = np.zeros(len(rest), dtype=bool)
+    for v in rng.permutation(ids):  # prune direct neighbours of every kept vertex
+        if blocked[v]:
+            continue
+        kept.append(int(v))
+        i, j = divmod(int(v), cfg.cols)
+        for di, dj in itertools.product((-1, 0, 1), repeat=2):
+            if 0 <= i + di < cfg.rows and 0 <= j + dj < cfg.cols:
+                blocked[(i + di) * cfg.cols + j + dj] = True
+    chosen = rng.choice(kept, size=min(n, len(kept)), replace=False) if kept else np.zeros(0, dtype=int)
+    return rest[np.sort(chosen)]
+
+
+class _Plan(ScriptedPolicy):
+    """Fixed pinches on every segment but the last, a trained policy on the last one."""
+
+    name = "mdrl-plan"
+
+    def __init__(self, points, last_policy):
+        super().__init__()
+        self.points = [tuple(map(float, p)) for p in points]
+        self.last_policy = last_policy
+
+    def pinch_point(self, segment_position: int):
+        return self.points[segment_position]
+
+    def act(self, observation: Observation) -> np.ndarray:
+        if observation.segment_position != len(self.points) - 1 or self.last_policy is None:
+            return np.zeros(3)
+        local = dataclasses.replace(observation, step=observation.segment_step, n_steps=observation.segment_steps,
+                                    segment_position=0, n_segments=1)  # as seen in local training
+        return self.last_policy.act(local)
+
+
+class MDRL(ScriptedPolicy):
+    """Multiple pinch points, DRL on the last segment (see the module docstring)."""
+
+    name = "mdrl"
+
+    def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete", hyperparams=None,
+                 overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10):
+        super().__init__()
+        self.n_candidates, self.few_candidates = n_candidates, few_candidates
+        self.seed, self.action = seed, action
+        self.hyperparams, self.overrides = hyperparams, dict(overrides or {})
+        self.max_combinations = max_combinations
+        self.run_dir: Path | None = None
+        self.plan: _Plan | None = None
+        self.record: dict = {}
+
+    def prepare(self, task: CuttingTask, backend) -> None:
+        began = time.perf_counter()
+        order = task.choose_order()
+        per_segment = self.few_candidates if len(order) > 2 else self.n_candidates
+        rng = np.random.default_rng([self.seed, task.contour.id, 7])
+        groups = [segment_candidates(task, k, per_segment, rng) for k in order]
+        if any(len(g) == 0 for g in groups):
+            empty = [order[i] for i, g in enumerate(groups) if len(g) == 0]
+            raise BenchmarkError(f"MDRL found no candidate pinch point for segment(s) {empty} of contour "
+                                 f"{task.contour.id}; valid: contours whose segments have free sheet nearby")
+        policies = self._train_last(task, backend, order[-1], groups[-1])
+        fixed_best = [self._best_fixed(task, backend, position, group) for position, group in enumerate(groups)]
+        combos = self._combinations(groups, fixed_best, rng)
+        episode = Episode(task, backend, track_cut_path=False)
+        best = None
+        for combo in combos:
+            plan = _Plan([groups[i][c] for i, c in enumerate(combo)], policies[combo[-1]])
+            score = episode.run(plan, seed=self.seed).score
+            if best is None or score > best[0]:
+                best = (score, combo, plan)
+        score, combo, self.plan = best
+        self.record = {"order": list(order), "candidates_per_segment": [len(g) for g in groups],
+                       "combinations_tried": len(combos), "best_combination": list(combo),
+                       "pinch_points": [list(p) for p in self.plan.points], "eval_score": score,
+                       "prepare_s": round(time.perf_counter() - began, 2)}
+        if self.run_dir is not None:
+            write_json_atomic(Path(self.run_dir) / "config.json", {"method": self.name, **self.record,
+                              "args": {"n_candidates": self.n_candidates, "few_candidates": self.few_candidates,
+                                       "seed": self.seed, "action": self.action, "overrides": self.overrides,
+                                       "max_combinations": self.max_combinations}})
+
+    def _train_last(self, task: CuttingTask, backend, segment_index: int, points: np.ndarray) -> list:
+        """Step 3: a locally trained DRL policy per candidate of the last segment (checkpointed)."""
+        local = task.local(segment_index)
+        policies = []
+        for k, point in enumerate(points):
+            policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
+                             overrides=self.overrides)
+            name = drl.suite.task_name_of(task.contour)
+            params = drl.load_hyperparams(name, self.hyperparams, self.overrides)
+            meta = {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
+                    "pinch_point": [float(point[0]), float(point[1])], "action": self.action, "hyperparams": params,
+                    "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k),
+                    "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend.name}
+            policy.run_dir = None if self.run_dir is None else Path(self.run_dir) / f"segment{segment_index}"
+            policy.model, _ = policy._candidate(local, backend, k, meta)
+            policy.point = tuple(meta["pinch_point"])
+            policies.append(policy)
+        return policies
+
+    def _best_fixed(self, task: CuttingTask, backend, position: int, group: np.ndarray) -> int:
+        """Index of the candidate that cuts its segment best when held still (local, no DRL)."""
+        local = Episode(task.local(task.order[position]), backend, track_cut_path=False)
+        scores = [local.run(_Plan([p], None), seed=self.seed).score for p in group]
+        return int(np.argmax(scores))
+
+    def _combinations(self, groups, fixed_best: list[int], rng: np.random.Generator) -> list[tuple[int, ...]]:
+        sizes = [len(g) for g in groups]
+        total = int(np.prod(sizes))
+        if total <= self.max_combinations:
+            return list(itertools.product(*(range(s) for s in sizes)))
+        seeded = {tuple(fixed_best[:-1]) + (last,) for last in range(sizes[-1])}
+        while len(seeded) < self.max_combinations:
+            seeded.add(tuple(int(rng.integers(s)) for s in sizes))
+        return sorted(seeded)
+
+    def pinch_point(self, segment_position: int):
+        return self.plan.pinch_point(segment_position)
+
+    def act(self, observation: Observation) -> np.ndarray:
+        return self.plan.act(observation)
+
+    def describe(self) -> dict:
+        return dict(self.record)

@@ -1,0 +1,162 @@
+"""The suite's `Task`: the tensioning MDP of the 2017 runs and the seed paper.
+
+Observation (an ordered dict of exact, bounded specs):
+
+* ``time``: (1,) time index t / T in [0, 1];
+* ``fiducials``: (12, 3) positions of the fiducial vertices (chosen once per
+  task from its seed), sim units;
+* ``pinch_displacement``: (3,) accepted pinch move since the pinch, sim units.
+
+Action: ``"discrete"`` (the 2017 set: none, +x, -x, +y, -y, +z, -z, one unit
+each) or ``"continuous"`` (a planar move (dx, dy) in [-1, 1]^2, its length
+clipped to one unit). Reward: 0 at every step but the last, then the
+episode's score (the 2017 grid score, 0 perfect, negative worse). The episode
+ends when the trajectory is cut (discount 0).
+"""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+from ..errors import InvalidInput, unknown_choice
+from ..task import CuttingTask
+from .physics import Physics
+
+ACTIONS = ("discrete", "continuous")
+DISCRETE_MOVES = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                          dtype=np.float64)
+DISCRETE_NAMES = ("none", "+x", "-x", "+y", "-y", "+z", "-z")
+MAX_STEP = 1.0  # sim units per step, both action variants
+
+
+def position_bounds(config) -> tuple[np.ndarray, np.ndarray]:
+    """(3,), (3,) bounds of any vertex position: the 2017 walls widened by one sheet span.
+
+    The spring backend keeps vertices inside its walls; the mujoco backend
+    raises SimulationUnstable when a vertex flies beyond this box.
+    """
+    return np.asarray(config.wall_lo) - config.span, np.asarray(config.wall_hi) + config.span
+
+
+class CuttingSuiteTask(control.Task):
+    """Cut one contour with a single pinch point held by a learning (or scripted) tensioning arm.
+
+    Args:
+        task: the :class:`benchmark.task.CuttingTask` (trajectory, order, fiducials).
+        pinch_point: (x, y) sim units where the arm pinches at the start, or None (no tension).
+        action: "discrete" or "continuous".
+        random: int seed (or a ``np.random.RandomState``) of the per-episode backend seeds.
+    """
+
+    def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0):
+        if action not in ACTIONS:
+            raise unknown_choice("action", action, ACTIONS)
+        self.cutting = task
+        self.action = action
+        self.pinch = None if pinch_point is None else _check_point(pinch_point)
+        self._random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
+        self._score: float | None = None
+        cfg = task.config
+        lo, hi = position_bounds(cfg)
+        n = task.task_config.n_fiducials
+        limit = cfg.max_pinch_displacement
+        self._obs_spec = collections.OrderedDict(
+            time=specs.BoundedArray((1,), np.float64, np.zeros(1), np.ones(1), name="time"),
+            fiducials=specs.BoundedArray((n, 3), np.float64, np.tile(lo, (n, 1)), np.tile(hi, (n, 1)),
+                                         name="fiducials"),
+            pinch_displacement=specs.BoundedArray((3,), np.float64, np.full(3, -limit), np.full(3, limit),
+                                                  name="pinch_displacement"),
+        )  # fmt: skip
+        if action == "discrete":
+            self._action_spec = specs.DiscreteArray(len(DISCRETE_MOVES), dtype=np.int64, name="move")
+        else:
+            self._action_spec = specs.BoundedArray((2,), np.float64, np.full(2, -MAX_STEP), np.full(2, MAX_STEP),
+                                                     name="move")
+
+    @property
+    def random(self) -> np.random.RandomState:
+        return self._random
+
+    # -- episode -------------------------------------------------------------------------
+    def initialize_episode(self, physics: Physics) -> None:
+        seed = int(self._random.randint(2**31 - 1))
+        self._score = None
+        physics.start_episode(seed, self.pinch)
+
+    def before_step(self, action, physics: Physics) -> None:
+        physics.set_control(self.move(action))
+
+    def after_step(self, physics: Physics) -> None:
+        if physics.done() and self._score is None:
+            self._score = float(physics.episode.result(with_state=False).score)
+
+    def move(self, action) -> np.ndarray:
+        """The pinch move (3,) sim units of an action; InvalidInput for a malformed one."""
+        return action_to_move(action, self.action)
+
+    # -- specs, observation, reward, termination --------------------------------------------
+    def action_spec(self, physics: Physics):
+        return self._action_spec
+
+    def observation_spec(self, physics: Physics):
+        return self._obs_spec
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        obs = physics.observation
+        lo, hi = self._obs_spec["fiducials"].minimum, self._obs_spec["fiducials"].maximum
+        return collections.OrderedDict(
+            time=np.array([obs.step / max(obs.n_steps, 1)]),
+            fiducials=np.clip(obs.fiducials, lo, hi),  # a no-op unless a backend breaks its own bounds
+            pinch_displacement=np.array(obs.pinch_displacement, dtype=np.float64),
+        )
+
+    def get_reward(self, physics: Physics) -> float:
+        return self._score if physics.done() else 0.0
+
+    def get_termination(self, physics: Physics):
+        return 0.0 if physics.done() else None
+
+    @property
+    def score(self) -> float | None:
+        """The last finished episode's score (None while it runs)."""
+        return self._score
+
+
+def action_to_move(action, kind: str = "discrete") -> np.ndarray:
+    """Map an action of the ``kind`` variant to a pinch move (3,) sim units; InvalidInput when malformed."""
+    if kind == "discrete":
+        return DISCRETE_MOVES[_discrete_index(action, len(DISCRETE_MOVES))].copy()
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise InvalidInput(f"invalid action {np.asarray(action).tolist()!r}; valid: 2 finite numbers "
+                           f"(dx, dy) in [{-MAX_STEP:g}, {MAX_STEP:g}]")
+    a = np.clip(a, -MAX_STEP, MAX_STEP)
+    norm = float(np.hypot(a[0], a[1]))
+    if norm > MAX_STEP:
+        a = a * (MAX_STEP / norm)
+    return np.array([a[0], a[1], 0.0])
+
+
+def _check_point(point) -> tuple[float, float]:
+    try:
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        p = np.zeros(0)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise InvalidInput(f"invalid pinch_point {point!r}; valid: (x, y), finite sim units on the sheet, or None")
+    return float(p[0]), float(p[1])
+
+
+def _discrete_index(action, n: int) -> int:
+    a = np.asarray(action)
+    valid = f"valid: one integer 0..{n - 1} ({', '.join(DISCRETE_NAMES)})"
+    if a.size != 1 or a.dtype.kind not in "iuf" or not np.isfinite(a).all():
+        raise InvalidInput(f"invalid action {a.tolist()!r}; {valid}")
+    value = a.reshape(()).item()
+    if value != int(value) or not 0 <= int(value) < n:
+        raise InvalidInput(f"invalid action {value!r}; {valid}")
+    return int(value)

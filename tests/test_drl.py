@@ -1,0 +1,207 @@
+"""The DRL baseline: tiny TRPO trainings, checkpoints (save, load, resume), determinism, the runner, errors."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import zipfile
+
+import numpy as np
+import pytest
+import torch
+
+from baselines import drl
+from baselines.drl import DRL, load_checkpoint, load_hyperparams
+from baselines.registry import make_policy
+from benchmark.config import SheetConfig
+from benchmark.contours import BUILTIN_CONTOURS
+from benchmark.errors import BenchmarkError, InvalidInput
+from benchmark.physics import make_backend
+from benchmark.runner import UnitSpec, run_units
+from benchmark.suite.cutting import DISCRETE_MOVES
+from benchmark.task import CuttingTask, Episode, TaskConfig
+
+try:
+    importlib.import_module("benchmark.physics.mujoco_backend")
+    HAS_MUJOCO = True
+except ImportError:
+    HAS_MUJOCO = False
+
+TINY = {"n_steps": 100, "iterations": 2}  # about 2 x 100 steps: a smoke training, not a useful policy
+SHAPE = 11  # the shortest episode (50 steps)
+
+
+def _task(shape: int = SHAPE, seed: int = 0) -> CuttingTask:
+    return CuttingTask(BUILTIN_CONTOURS[shape], seed=seed)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A 2-candidate tiny training with checkpoints under a run dir."""
+    run_dir = tmp_path_factory.mktemp("drl")
+    policy = DRL(n_candidates=2, seed=0, overrides=TINY)
+    policy.run_dir = run_dir
+    task, backend = _task(), make_backend("spring")
+    policy.prepare(task, backend)
+    return policy, task, backend, run_dir
+
+
+def test_default_hyperparams_are_the_2017_runs():
+    params = load_hyperparams("cut_1_circle")
+    assert params["net_arch"] == [32, 32] and params["n_steps"] == 500 and params["iterations"] == 20
+    assert params["target_kl"] == 0.01 and params["gamma"] == 1.0
+
+
+@pytest.mark.parametrize("episode_steps, layout", [(50, (10, 50)), (76, (7, 76)), (7, (14, 35)), (600, (1, 600))])
+def test_batch_is_whole_episodes_of_about_n_steps(episode_steps, layout):
+    params = load_hyperparams("cut_1_circle")
+    assert drl.batch_layout(params, episode_steps) == layout
+    n_envs, per_env = layout
+    assert per_env % episode_steps == 0 and n_envs <= drl.MAX_ENVS
+    assert drl.batch_layout({**params, "n_envs": 5}, episode_steps) == (5, 100)
+
+
+def test_training_writes_checkpoints_and_config(trained):
+    policy, _, _, run_dir = trained
+    assert sorted(p.name for p in (run_dir / "candidates").iterdir()) == ["00.zip", "01.zip"]
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["args"]["n_candidates"] == 2 and config["args"]["overrides"] == TINY
+    assert config["hyperparams"]["iterations"] == 2 and "command" in config
+    scores = [c["score"] for c in config["candidates"]]
+    assert len(scores) == 2 and config["best"]["score"] == max(scores)
+    described = policy.describe()
+    assert described["eval_score"] == max(scores) and described["resumed"] == 0
+    assert (described["pinch_x"], described["pinch_y"]) == policy.point
+    assert torch.get_num_threads() == 1
+
+
+def test_trained_policy_acts_through_the_policy_interface(trained):
+    policy, task, backend, _ = trained
+    episode = Episode(task, backend)
+    obs = episode.reset(0, pinch_point=policy.pinch_point)
+    move = policy.act(obs)
+    assert move.shape == (3,) and any(np.array_equal(move, m) for m in DISCRETE_MOVES)
+    result = episode.run(policy, seed=0)
+    assert result.score == policy.describe()["eval_score"]  # noise off: the test episode is the evaluation
+
+
+def test_checkpoint_loads_and_acts_identically(trained):
+    policy, task, backend, run_dir = trained
+    loaded = DRL.load(run_dir / "best.zip")
+    loaded.prepare(task, backend)
+    assert loaded.point == policy.point
+    assert Episode(task, backend).run(loaded, seed=0).score == Episode(task, backend).run(policy, seed=0).score
+
+
+def test_rerun_resumes_from_checkpoints(trained):
+    policy, task, backend, run_dir = trained
+    before = {p.name: p.stat().st_mtime_ns for p in (run_dir / "candidates").iterdir()}
+    again = DRL(n_candidates=2, seed=0, overrides=TINY)
+    again.run_dir = run_dir
+    again.prepare(task, backend)
+    assert again.describe()["resumed"] == 2 and again.point == policy.point
+    assert before == {p.name: p.stat().st_mtime_ns for p in (run_dir / "candidates").iterdir()}
+    changed = DRL(n_candidates=1, seed=0, overrides={**TINY, "iterations": 1})  # other settings: trained again
+    changed.run_dir = run_dir
+    changed.prepare(task, backend)
+    assert changed.describe()["resumed"] == 0
+
+
+def test_same_seed_same_policy():
+    task, backend = _task(), make_backend("spring")
+    params = load_hyperparams("cut_11_diagonal", overrides=TINY)
+    weights = [drl.train(task, backend, (450.0, 450.0), params, seed=3).policy.state_dict() for _ in range(2)]
+    for key in weights[0]:
+        assert torch.equal(weights[0][key], weights[1][key])
+
+
+def test_continuous_variant_trains_and_moves_planar():
+    task, backend = _task(), make_backend("spring")
+    policy = DRL(n_candidates=1, action="continuous", overrides=TINY)
+    policy.prepare(task, backend)
+    obs = Episode(task, backend).reset(0, pinch_point=policy.pinch_point)
+    move = policy.act(obs)
+    assert move[2] == 0.0 and np.hypot(move[0], move[1]) <= 1.0 + 1e-12
+
+
+def test_loaded_policy_refuses_another_task(trained):
+    _, _, backend, run_dir = trained
+    loaded = DRL.load(run_dir / "best.zip")
+    with pytest.raises(InvalidInput, match="trained on contour 11"):
+        loaded.prepare(_task(shape=12), backend)
+
+
+def test_missing_or_corrupt_checkpoint_is_one_clear_error(tmp_path, trained):
+    _, _, _, run_dir = trained
+    corrupt = tmp_path / "corrupt.zip"
+    corrupt.write_bytes(b"not a zip at all")
+    foreign = tmp_path / "foreign.zip"
+    with zipfile.ZipFile(foreign, "w") as archive:
+        archive.writestr("data", "{}")
+    truncated = tmp_path / "truncated.zip"
+    truncated.write_bytes((run_dir / "best.zip").read_bytes()[:500])
+    for path, message in ((tmp_path / "nope.zip", "not found"), (corrupt, "unreadable"), (foreign, "unreadable"),
+                          (truncated, "unreadable")):
+        with pytest.raises(BenchmarkError) as err:
+            DRL.load(path)
+        text = str(err.value)
+        assert message in text and str(path) in text and "\n" not in text
+    with pytest.raises(BenchmarkError):
+        load_checkpoint(tmp_path)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"learning_rat": 1e-3}, "unknown TRPO hyperparameter 'learning_rat'"),
+    ({"n_envs": 3}, "invalid n_steps 500 / n_envs 3"),
+    ({"iterations": 0}, "invalid iterations 0"),
+    ({"activation": "gelu"}, "unknown activation 'gelu'"),
+])
+def test_bad_hyperparams_are_one_clear_error(overrides, message):
+    with pytest.raises(InvalidInput) as err:
+        load_hyperparams("cut_1_circle", overrides=overrides)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_bad_hyperparameter_file(tmp_path):
+    path = tmp_path / "trpo.yml"
+    path.write_text("cut_1_circle: {gamma: 0.9}\n")
+    with pytest.raises(InvalidInput, match="no `default` entry"):
+        load_hyperparams("cut_1_circle", path)
+    with pytest.raises(InvalidInput, match="cannot read hyperparameter file"):
+        load_hyperparams("cut_1_circle", tmp_path / "missing.yml")
+
+
+def test_registry_builds_drl():
+    policy = make_policy("drl", seed=4, n_candidates=3)
+    assert isinstance(policy, DRL) and policy.n_candidates == 3 and policy.seed == 4
+    assert hasattr(policy, "run_dir")
+    with pytest.raises(InvalidInput, match="invalid n_candidates 0"):
+        make_policy("drl", n_candidates=0)
+
+
+@pytest.mark.parametrize("backend", ["spring", pytest.param("mujoco", marks=pytest.mark.skipif(
+    not HAS_MUJOCO, reason="mujoco backend not importable"))])
+def test_runner_trains_and_tests_drl(backend, tmp_path):
+    spec = UnitSpec(backend, BUILTIN_CONTOURS[SHAPE], "drl", 2, 0, SheetConfig(), TaskConfig(),
+                    {"n_candidates": 1, "overrides": {"n_steps": 50, "iterations": 1}}, str(tmp_path))
+    [unit] = run_units([spec], tmp_path, progress=False)
+    assert [row["status"] for row in unit["rows"]] == ["ok", "ok"]
+    assert unit["policy"]["n_candidates"] == 1
+    policy_dir = tmp_path / "policies" / f"{SHAPE:02d}-drl-{spec.key()}"
+    assert (policy_dir / "best.zip").is_file() and (policy_dir / "candidates" / "00.zip").is_file()
+    assert DRL.load(policy_dir / "best.zip").point == (unit["policy"]["pinch_x"], unit["policy"]["pinch_y"])
+
+
+def test_study_cli_runs_drl_with_the_default_hyperparams(tmp_path):
+    from benchmark.run import main
+
+    args = ["--backend", "spring", "--shapes", str(SHAPE), "--methods", "drl", "--episodes", "2", "--candidates", "1",
+            "--no-progress", "--out", str(tmp_path)]
+    assert main(args) == 0
+    config = json.loads((tmp_path / "config.json").read_text())
+    [unit] = [u for u in config["units"] if u["method"] == "drl"]
+    assert unit["policy"]["n_candidates"] == 1 and unit["policy"]["checkpoint"].endswith("best.zip")
+    [policy_config] = (tmp_path / "policies").glob("*-drl-*/config.json")
+    saved = json.loads(policy_config.read_text())
+    assert saved["hyperparams"]["iterations"] == 20 and saved["command"].startswith("python ")  # this process
+    assert "drl" in (tmp_path / "table.md").read_text()
