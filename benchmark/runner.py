@@ -45,15 +45,22 @@ class UnitSpec:
     train_sheet: SheetConfig | None = None  # prepare/train under this sheet (default: ``sheet``)
     media: MediaOptions | None = None  # recordings / videos of the test episodes; not part of the key
 
-    def key(self) -> str:
+    def _hash(self, **fields) -> str:
         blob = json.dumps({
             "backend": self.backend, "shape": self.contour.id, "closed": self.contour.closed,
-            "points": self.contour.points.round(9).tolist(), "method": self.method, "episodes": self.episodes,
-            "seed": self.seed, "sheet": asdict(self.sheet), "task": asdict(self.task),
-            "kwargs": self.method_kwargs,
-            "train_sheet": asdict(self.train_sheet) if self.train_sheet else None,
+            "points": self.contour.points.round(9).tolist(), "method": self.method, "seed": self.seed,
+            "task": asdict(self.task), "kwargs": self.method_kwargs, **fields,
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def key(self) -> str:
+        """Hash of everything the unit's results depend on."""
+        return self._hash(episodes=self.episodes, sheet=asdict(self.sheet),
+                          train_sheet=asdict(self.train_sheet) if self.train_sheet else None)
+
+    def train_key(self) -> str:
+        """Hash of what the prepared policy depends on: units tested on other sheets share it."""
+        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet))
 
     def path(self, out: Path) -> Path:
         return out / "units" / f"{self.contour.id:02d}-{self.method}-{self.key()}.json"
@@ -81,7 +88,7 @@ def run_unit(spec: UnitSpec) -> dict:
     policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
         else make_policy(spec.method)
     if hasattr(policy, "run_dir") and spec.run_dir:
-        policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.key()}"
+        policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.train_key()}"
     rows, prepare_error = [], None
     try:
         policy.prepare(train_task, train_backend)
