@@ -97,6 +97,7 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
              "| shape | " + " | ".join(f"no-tension {k}" for k in BACKEND_PAIR) + " | "
              + " | ".join(f"{m} {k}" for m in others for k in BACKEND_PAIR) + " | tau | |",
              "|" + "---|" * (3 + 2 * len(others) + 2)]
+    disagreements = []
     for shape in shapes:
         cells = [str(shape)] + [report._pm(get[k][(shape, "no-tension")]["score_mean"],
                                            get[k][(shape, "no-tension")]["score_std"]) for k in BACKEND_PAIR]
@@ -106,13 +107,16 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
             flip |= bool(np.isfinite(va) and np.isfinite(vb) and np.sign(va) != np.sign(vb))
             cells += [report._pct(va), report._pct(vb)]
         tau = taus[shape]
-        cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a",
-                  "**disagree**" if flip or (np.isfinite(tau) and tau < 1) else ""]
+        disagree = flip or (np.isfinite(tau) and tau < 1 - 1e-9)
+        disagreements += [shape] if disagree else []
+        cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a", "**disagree**" if disagree else ""]
         lines.append("| " + " | ".join(cells) + " |")
     finite = [t for t in taus.values() if np.isfinite(t)]
     mean_tau = float(np.mean(finite)) if finite else float("nan")
     lines += ["", (f"Rank agreement: mean Kendall tau over shapes {mean_tau:+.2f}; "
                    f"Spearman rho over all (shape, method) improvements {rho:+.2f}."), "",
+              (f"The backends disagree on {len(disagreements)} of {len(shapes)} shapes"
+               + (f" ({', '.join(map(str, disagreements))})." if disagreements else ".")), "",
               "## Static deformation check", "",
               "Same pinch, pulled 30 units (one per update) and held 60 updates, on both settled sheets.", "",
               "| pull | pinch | RMS difference | " + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
