@@ -187,7 +187,7 @@ def test_runner_trains_and_tests_drl(backend, tmp_path):
     [unit] = run_units([spec], tmp_path, progress=False)
     assert [row["status"] for row in unit["rows"]] == ["ok", "ok"]
     assert unit["policy"]["n_candidates"] == 1
-    policy_dir = tmp_path / "policies" / f"{SHAPE:02d}-drl-{spec.key()}"
+    policy_dir = tmp_path / "policies" / f"{SHAPE:02d}-drl-{spec.train_key()}"
     assert (policy_dir / "best.zip").is_file() and (policy_dir / "candidates" / "00.zip").is_file()
     assert DRL.load(policy_dir / "best.zip").point == (unit["policy"]["pinch_x"], unit["policy"]["pinch_y"])
 
