@@ -80,3 +80,18 @@ def test_contour_file_outside_the_sheet_is_rejected(finished_run, tmp_path):
                            "--out", str(finished_run)], capture_output=True, text=True, check=False)
     assert proc.returncode != 0 and len(proc.stderr.strip().splitlines()) == 1
     assert "outside" in proc.stderr
+
+
+def test_units_tested_on_other_sheets_share_the_training_key():
+    from benchmark.config import SheetConfig
+    from benchmark.contours import BUILTIN_CONTOURS
+    from benchmark.runner import UnitSpec
+    from benchmark.task import TaskConfig
+
+    nominal = SheetConfig()
+    specs = [UnitSpec("spring", BUILTIN_CONTOURS[11], "drl", 5, 0, nominal.replace(gravity=g), TaskConfig(),
+                      train_sheet=nominal) for g in (-1000.0, -3800.0)]
+    assert specs[0].key() != specs[1].key()
+    assert specs[0].train_key() == specs[1].train_key()
+    other = UnitSpec("spring", BUILTIN_CONTOURS[11], "drl", 5, 0, nominal.replace(rows=10, cols=10), TaskConfig())
+    assert other.train_key() != specs[0].train_key()
