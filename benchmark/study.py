@@ -5,7 +5,7 @@ the sheet is pulled down by -G) or ``resolution`` (rows = cols). For noise and g
 are prepared (fixed: pinch point chosen; DRL: trained) on the nominal sheet and tested on the
 perturbed one, as in the paper; for resolution they are prepared on each mesh. Example::
 
-    python -m benchmark.study gravity --shape 11 --values 0,500,1000,1500,2000,2500,3000,3800
+    python -m benchmark.study gravity --shape 15 --values 0,500,1000,1500,2000,2500,3000,3800
 
 Writes ``results.csv``, ``summary.csv``, ``table.md``, ``robustness.png`` and ``config.json``
 into ``--out`` (default ``results/robustness/<axis>``); finished units resume like benchmark.run.
@@ -68,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("axis", help=f"one of {', '.join(AXES)}")
     parser.add_argument("--backend", default="spring", help=f"one of {', '.join(BACKENDS)}")
-    parser.add_argument("--shape", default="11", help="contour id(s), e.g. 11 or 1,11")
+    parser.add_argument("--shape", default="15", help="contour id(s) (default 15, the hairpin: an open contour "
+                        "of 2 segments, so that MDRL differs from DRL, as for the seed paper's shape 11)")
     parser.add_argument("--methods", default="no-tension,fixed,analytic")
     parser.add_argument("--values", default=None, help="comma list of axis values (default: the paper's range)")
     parser.add_argument("--episodes", type=int, default=10, help="test episodes per value and method")
