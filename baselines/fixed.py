@@ -36,3 +36,7 @@ class Fixed(ScriptedPolicy):
             if score > best_score:
                 best, best_score = self.point, score
         self.point = best
+
+    def describe(self) -> dict:
+        """The chosen point and how many candidates there were (0: the band around the contour left no room)."""
+        return {**super().describe(), "candidates": len(self.candidate_scores)}
