@@ -126,3 +126,18 @@ def test_view_bad_file_is_one_error_line(tmp_path):
     out = run_view(tmp_path / "missing.rrd")
     assert out.returncode == 2
     assert out.stderr.strip().count("\n") == 0 and out.stderr.startswith("error: recording")
+
+
+def test_suite_environment_records_each_episode(tmp_path):
+    from benchmark import suite
+    from benchmark.video import MediaOptions
+
+    media = MediaOptions(record_dir=str(tmp_path))
+    env = suite.load("cut_11_diagonal", task_kwargs={"media": media})
+    for _ in range(2):
+        timestep, steps = env.reset(), 0
+        while not timestep.last():
+            timestep, steps = env.step(0), steps + 1
+    files = sorted(tmp_path.glob("suite-spring-11-*.rrd"))
+    assert len(files) == 2
+    assert read_recording(files[-1]).steps.size == steps

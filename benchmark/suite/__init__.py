@@ -32,7 +32,7 @@ from .cutting import ACTIONS, DISCRETE_MOVES, DISCRETE_NAMES, CuttingSuiteTask
 from .physics import Physics
 
 DEFAULT_CANDIDATES = 30  # the default pinch point is the first of the study's 30 candidates (as fixed and drl draw them)
-TASK_KWARGS = ("random", "action", "pinch_point", "sheet", "task_config", "track_cut_path")
+TASK_KWARGS = ("random", "action", "pinch_point", "sheet", "task_config", "track_cut_path", "media")
 ENVIRONMENT_KWARGS = ("time_limit", "control_timestep", "n_sub_steps", "flat_observation", "legacy_step")
 
 
@@ -70,11 +70,13 @@ def default_pinch_point(task: CuttingTask, seed: int) -> tuple[float, float]:
 
 
 def make_environment(task: CuttingTask, backend: Backend, pinch_point="default", action: str = "discrete",
-                     random=0, track_cut_path: bool = False, **environment_kwargs) -> control.Environment:
+                     random=0, track_cut_path: bool = False, media=None, **environment_kwargs) -> control.Environment:
     """A dm-control environment over an existing cutting task and backend (what DRL trains on).
 
     ``pinch_point``: (x, y) sim units, None (no tension) or "default" (:func:`default_pinch_point`).
     ``track_cut_path`` maps the scissors to the material each update (only needed for symdiff).
+    ``media``: a :class:`benchmark.video.MediaOptions`; every episode is then recorded (.rrd) and/or
+    filmed (.mp4) under its folders, like ``benchmark.run --record/--video``.
     """
     for key in environment_kwargs:
         if key not in ENVIRONMENT_KWARGS:
@@ -82,7 +84,8 @@ def make_environment(task: CuttingTask, backend: Backend, pinch_point="default",
     if isinstance(pinch_point, str) and pinch_point == "default":
         seed = random if isinstance(random, (int, np.integer)) else 0
         pinch_point = default_pinch_point(task, int(seed))
-    suite_task = CuttingSuiteTask(task, pinch_point, action=action, random=random)
+    suite_task = CuttingSuiteTask(task, pinch_point, action=action, random=random,
+                                  media=media.validate() if media is not None else None)
     if suite_task.pinch is not None:
         check_on_sheet(task.config, *suite_task.pinch, "pinch_point")
     physics = Physics(Episode(task, backend, track_cut_path=track_cut_path))
@@ -98,7 +101,8 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
         backend: "spring" or "mujoco".
         task_kwargs: ``random`` (int seed: fiducials, default pinch point, episode seeds; default 0),
             ``action`` ("discrete" | "continuous"), ``pinch_point`` ((x, y), None or "default"),
-            ``sheet`` (SheetConfig), ``task_config`` (TaskConfig), ``track_cut_path`` (bool).
+            ``sheet`` (SheetConfig), ``task_config`` (TaskConfig), ``track_cut_path`` (bool),
+            ``media`` (:class:`benchmark.video.MediaOptions`: record and/or film every episode).
         environment_kwargs: passed to ``dm_control.rl.control.Environment`` (e.g. ``flat_observation``).
 
     Raises:
@@ -121,7 +125,7 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
     cutting = CuttingTask(_CONTOURS[task_name], sheet, kwargs.get("task_config"), seed=int(random))
     return make_environment(cutting, make_backend(backend, sheet), pinch_point=kwargs.get("pinch_point", "default"),
                             action=action, random=int(random), track_cut_path=bool(kwargs.get("track_cut_path", False)),
-                            **(environment_kwargs or {}))
+                            media=kwargs.get("media"), **(environment_kwargs or {}))
 
 
 __all__ = ["ACTIONS", "ALL_TASKS", "DISCRETE_MOVES", "DISCRETE_NAMES", "TASKS_BY_TAG", "CuttingSuiteTask",

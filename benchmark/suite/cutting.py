@@ -50,9 +50,10 @@ class CuttingSuiteTask(control.Task):
         pinch_point: (x, y) sim units where the arm pinches at the start, or None (no tension).
         action: "discrete" or "continuous".
         random: int seed (or a ``np.random.RandomState``) of the per-episode backend seeds.
+        media: optional :class:`benchmark.video.MediaOptions`: each episode is recorded and/or filmed.
     """
 
-    def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0):
+    def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0, media=None):
         if action not in ACTIONS:
             raise unknown_choice("action", action, ACTIONS)
         self.cutting = task
@@ -60,6 +61,9 @@ class CuttingSuiteTask(control.Task):
         self.pinch = None if pinch_point is None else _check_point(pinch_point)
         self._random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
         self._score: float | None = None
+        self.media = media
+        self._observer = None
+        self._episodes = 0
         cfg = task.config
         lo, hi = position_bounds(cfg)
         n = task.task_config.n_fiducials
@@ -85,14 +89,33 @@ class CuttingSuiteTask(control.Task):
     def initialize_episode(self, physics: Physics) -> None:
         seed = int(self._random.randint(2**31 - 1))
         self._score = None
+        self.close_media()
         physics.start_episode(seed, self.pinch)
+        if self.media is not None:
+            name = f"suite-{physics.episode.backend.name}-{self.cutting.contour.id:02d}-e{self._episodes:03d}-s{seed}"
+            self._observer = self.media.observer(name, self.cutting.config)
+            self._notify(physics, "reset")
+        self._episodes += 1
+
+    def _notify(self, physics: Physics, phase: str) -> None:
+        if self._observer is not None:
+            self._observer(physics.episode, phase)
+
+    def close_media(self) -> list[str]:
+        """Finish the current episode's recording/video; returns its error messages (never raises)."""
+        errors = self._observer.close() if self._observer is not None else []
+        self._observer = None
+        return errors
 
     def before_step(self, action, physics: Physics) -> None:
         physics.set_control(self.move(action))
 
     def after_step(self, physics: Physics) -> None:
+        self._notify(physics, "step")
         if physics.done() and self._score is None:
             self._score = float(physics.episode.result(with_state=False).score)
+            self._notify(physics, "end")
+            self.close_media()
 
     def move(self, action) -> np.ndarray:
         """The pinch move (3,) sim units of an action; InvalidInput for a malformed one."""
