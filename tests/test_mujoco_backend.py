@@ -165,7 +165,7 @@ def _episode(config: SheetConfig, seed: int) -> np.ndarray:
 
 def test_same_seed_gives_identical_positions_bit_for_bit():
     config = SheetConfig()
-    mb._SETTLED_CACHE.clear()
+    mb.MujocoBackend._settled_cache.clear()
     first = _episode(config, 3)  # settles for real
     second = _episode(config, 3)  # settles from the cache
     assert np.array_equal(first, second)

@@ -105,9 +105,39 @@ class Backend(abc.ABC):
     def reset(self, seed: int | None = None) -> None:
         """Put the sheet at rest, uncut and unpinched; seed the process-noise stream."""
 
-    @abc.abstractmethod
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls._settled_cache = {}  # settle key -> snapshot, one cache per backend class
+
     def settle(self) -> None:
-        """Run ``config.settle_updates`` updates with no scissors and no pinch."""
+        """Run ``config.settle_updates`` updates with no scissors and no pinch.
+
+        A noise-free settle from rest is deterministic, so its result is computed once per
+        :meth:`_settle_key` and restored afterwards. Subclasses provide ``updates``, ``pinched``,
+        ``_scissors``, :meth:`_snapshot` and :meth:`_restore`.
+        """
+        key = self._settle_key()
+        cacheable = self.config.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
+        if cacheable and key in self._settled_cache:
+            self._restore(self._settled_cache[key])
+            return
+        scissors, self._scissors = self._scissors, None
+        for _ in range(self.config.settle_updates):
+            self.update()
+        self._scissors = scissors
+        if cacheable:
+            self._settled_cache[key] = self._snapshot()
+
+    def _settle_key(self):
+        return self.config
+
+    @abc.abstractmethod
+    def _snapshot(self) -> dict:
+        """A copy of everything ``update`` reads and writes."""
+
+    @abc.abstractmethod
+    def _restore(self, snapshot: dict) -> None:
+        """Put a :meth:`_snapshot` back (copies, so the cache stays intact)."""
 
     @abc.abstractmethod
     def pinch(self, x: float, y: float) -> int:

@@ -35,7 +35,6 @@ from .mujoco_layout import SheetLayout, build_layout
 from .mujoco_model import SCALE, MujocoOptions, compile_model
 
 _MODEL_CACHE: dict[tuple[SheetConfig, MujocoOptions], tuple[mujoco.MjModel, SheetLayout]] = {}
-_SETTLED_CACHE: dict[tuple[SheetConfig, MujocoOptions], dict] = {}
 PINCH_ALPHA = 0.35  # opacity of the pinch sphere while it holds the sheet
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _FLAGS = ("intact", "cut", "alive")
@@ -95,20 +94,8 @@ class MujocoBackend(Backend):
         self.set_scissors(None, None)
         mujoco.mj_forward(m, d)
 
-    def settle(self) -> None:
-        cfg = self.config
-        key = (cfg, self.options)
-        cacheable = cfg.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
-        if cacheable and key in _SETTLED_CACHE:
-            self._restore(_SETTLED_CACHE[key])
-            return
-        scissors = self._scissors
-        self._scissors = None
-        for _ in range(cfg.settle_updates):
-            self.update()
-        self._scissors = scissors
-        if cacheable:
-            _SETTLED_CACHE[key] = self._snapshot()
+    def _settle_key(self):
+        return (self.config, self.options)
 
     def _snapshot(self) -> dict:
         state = np.empty(mujoco.mj_stateSize(self.model, _STATE_SPEC))

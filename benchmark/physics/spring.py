@@ -16,7 +16,6 @@ from ..errors import InvalidInput, SimulationUnstable
 from . import spring_kernel
 from .base import Backend, SheetState, check_move, check_on_sheet, clip_mask, rest_grid
 
-_SETTLED_CACHE: dict[SheetConfig, dict[str, np.ndarray | int]] = {}
 _STATE_ARRAYS = ("pos", "prev", "alive", "cut", "own")
 
 
@@ -56,20 +55,6 @@ class SpringBackend(Backend):
         self._displacement = np.zeros(3)
         self._scissors: tuple[float, float] | None = None
         self._rng = np.random.default_rng(seed)
-
-    def settle(self) -> None:
-        cfg = self.config
-        cacheable = cfg.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
-        if cacheable and cfg in _SETTLED_CACHE:
-            self._restore(_SETTLED_CACHE[cfg])
-            return
-        scissors = self._scissors
-        self._scissors = None
-        for _ in range(cfg.settle_updates):
-            self.update()
-        self._scissors = scissors
-        if cacheable:
-            _SETTLED_CACHE[cfg] = self._snapshot()
 
     def _snapshot(self) -> dict:
         snap = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
