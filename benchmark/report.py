@@ -65,12 +65,20 @@ def _pm(mean: float, std: float, digits: int = 1) -> str:
     return "n/a" if not math.isfinite(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
-def table_markdown(summary: list[dict], methods: list[str], title: str, command: str) -> str:
+def timing_line(units: list[dict], methods: list[str], workers: int) -> str:
+    """Compute time per method: the sum of its units' wall times (preparation, training and tests)."""
+    total = {m: sum(u["wall_s"] for u in units if u["method"] == m) for m in methods}
+    parts = ", ".join(f"{m} {total[m] / 60:.1f} min" for m in methods)
+    return (f"Compute time per method (sum over its units, measured when each unit ran): {parts}; "
+            f"with {workers} worker process(es) the wall time is about the sum / {workers}.")
+
+
+def table_markdown(summary: list[dict], methods: list[str], title: str, command: str, timing: str = "") -> str:
     """The seed paper's Table 1: per shape the no-tension score and each method's improvement in %."""
     others = [m for m in methods if m != "no-tension"]
     shapes = sorted({e["shape"] for e in summary})
     get = {(e["shape"], e["method"]): e for e in summary}
-    lines = [f"# {title}", "", f"Produced by: `{command}`", ""]
+    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([timing, ""] if timing else [])
     for metric, label, base_label in (("improvement", "2017 grid score", "no-tension score"),
                                       ("improvement_symdiff", "geometric symmetric difference",
                                        "no-tension area (sim units²)")):

@@ -139,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         write_csv_atomic(out / "summary.csv", summary, report.SUMMARY_COLUMNS)
         title = f"Tensioning methods on the `{args.backend}` backend ({sheet.rows}x{sheet.cols} mesh, " \
                 f"{args.episodes} episodes, seed {args.seed})"
-        report.write_table(out / "table.md", report.table_markdown(summary, methods, title, command))
+        timing = report.timing_line(units, methods, args.workers)
+        report.write_table(out / "table.md", report.table_markdown(summary, methods, title, command, timing))
         report.plot_improvements(summary, methods, out / "improvement.png", title)
         write_json_atomic(out / "config.json", {
             "command": command, "args": vars(args), "sheet": dataclasses.asdict(sheet),
