@@ -100,14 +100,18 @@ def plot_axis(summary: list[dict], methods: list[str], axis: str, path: Path, ti
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    colours = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     for method in methods:
         mine = [e for e in summary if e["method"] == method]
         xs = [e["value"] for e in mine]
-        axes[0].errorbar(xs, [e["symdiff_mean"] for e in mine], [e["symdiff_std"] for e in mine],
-                         marker="o", capsize=3, label=method)
+        style = {"marker": "o", "label": method, "color": colours[method]}
+        axes[0].errorbar(xs, [e["symdiff_mean"] for e in mine], [e["symdiff_std"] for e in mine], capsize=3, **style)
         if method != "no-tension":
-            axes[1].plot(xs, [100 * e.get("improvement", np.nan) for e in mine], marker="o", label=method)
-            axes[2].plot(xs, [100 * e.get("improvement_symdiff", np.nan) for e in mine], marker="o", label=method)
+            axes[1].plot(xs, [100 * e.get("improvement", np.nan) for e in mine], **style)
+            axes[2].plot(xs, [100 * e.get("improvement_symdiff", np.nan) for e in mine], **style)
+    for ax in axes[1:]:  # a near-zero no-tension error makes ratios explode; keep the readable range
+        low, high = ax.get_ylim()
+        ax.set_ylim(max(low, -100), min(high, 100))
     axes[0].set_ylabel("symmetric difference (sim units²)")
     axes[1].set_ylabel("improvement, grid score (%)")
     axes[2].set_ylabel("improvement, symdiff (%)")
