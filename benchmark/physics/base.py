@@ -151,13 +151,30 @@ class Backend(abc.ABC):
     def release(self) -> None:
         """Let go of the pinched vertices (they move freely again)."""
 
-    @abc.abstractmethod
     def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
-        """Translate the pinched vertices rigidly; refuse (return False) past the displacement limit."""
+        """Translate the pinched vertices rigidly by (dx, dy, dz) sim units.
+
+        Refused (returns False, nothing moves) when nothing is pinched or when the move would take
+        the total displacement's norm beyond ``config.max_pinch_displacement``.
+        """
+        check_move(dx, dy, dz)
+        if not self.pinched.any():
+            return False
+        move = np.array([dx, dy, dz], dtype=np.float64)
+        total = self._displacement + move
+        if np.linalg.norm(total) > self.config.max_pinch_displacement:
+            return False
+        self._translate_pinch(move)
+        self._displacement = total
+        return True
 
     @abc.abstractmethod
+    def _translate_pinch(self, move: np.ndarray) -> None:
+        """Carry out an accepted pinch move (3,) sim units."""
+
     def pinch_displacement(self) -> np.ndarray:
         """(3,) float64, total accepted pinch move since the pinch, sim units."""
+        return self._displacement.copy()
 
     @abc.abstractmethod
     def set_scissors(self, x: float | None, y: float | None) -> None:

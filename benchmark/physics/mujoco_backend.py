@@ -30,7 +30,7 @@ import numpy as np
 
 from ..config import SheetConfig
 from ..errors import InvalidInput, SimulationUnstable
-from .base import Backend, SheetState, check_move, check_on_sheet, clip_mask, rest_grid
+from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 from .mujoco_layout import SheetLayout, build_layout
 from .mujoco_model import SCALE, MujocoOptions, compile_model
 
@@ -153,22 +153,9 @@ class MujocoBackend(Backend):
         self.pinched = np.zeros(self.config.n_vertices, dtype=bool)
         self._displacement = np.zeros(3)
 
-    def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
-        check_move(dx, dy, dz)
-        if not self.pinched.any():
-            return False
-        move = np.array([dx, dy, dz], dtype=np.float64)
-        total = self._displacement + move
-        if np.linalg.norm(total) > self.config.max_pinch_displacement:
-            return False
+    def _translate_pinch(self, move: np.ndarray) -> None:
         self.data.mocap_pos[self.layout.pinch_mocap] += move * SCALE
-        self._displacement = total
-        return True
 
-    def pinch_displacement(self) -> np.ndarray:
-        return self._displacement.copy()
-
-    # -- scissors and stepping ---------------------------------------------------------
     def set_scissors(self, x: float | None, y: float | None) -> None:
         rgba = self.model.site_rgba[self.layout.scissors_site]
         if x is None or y is None:

@@ -14,7 +14,7 @@ import numpy as np
 from ..config import SheetConfig
 from ..errors import InvalidInput, SimulationUnstable
 from . import spring_kernel
-from .base import Backend, SheetState, check_move, check_on_sheet, clip_mask, rest_grid
+from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 
 _STATE_ARRAYS = ("pos", "prev", "alive", "cut", "own")
 
@@ -89,23 +89,10 @@ class SpringBackend(Backend):
         self.fixed = self.clipped | pinched
         self._free = (~self.fixed).astype(np.float64)
 
-    def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
-        check_move(dx, dy, dz)
-        if not self.pinched.any():
-            return False
-        move = np.array([dx, dy, dz], dtype=np.float64)
-        total = self._displacement + move
-        if np.linalg.norm(total) > self.config.max_pinch_displacement:
-            return False
+    def _translate_pinch(self, move: np.ndarray) -> None:
         self.pos[self.pinched] += move
         self.prev[self.pinched] += move
-        self._displacement = total
-        return True
 
-    def pinch_displacement(self) -> np.ndarray:
-        return self._displacement.copy()
-
-    # -- scissors and stepping ---------------------------------------------------------
     def set_scissors(self, x: float | None, y: float | None) -> None:
         if x is None or y is None:
             self._scissors = None
