@@ -6,7 +6,8 @@
    around the contour of :func:`baselines.candidates.band_width`), grouped per segment: a vertex is
    a candidate of segment i when it lies within ``delta`` of the segment (Eq. 4). The paper's
    delta (50 with more than 2 segments, else 100) is measured here from the band's edge, because
-   the band itself is about 52 units wide.
+   the band itself is about 52 units wide. A segment with no such vertex (one tucked inside the
+   contour) takes the free vertices nearest to it instead, within the same extra distance.
 2. Pruning: direct grid neighbours of a kept candidate are dropped; 30 candidates are drawn per
    segment (10 with more than 2 segments).
 3. Local training: a TRPO policy (the DRL baseline's settings) is trained for a candidate on its
@@ -53,8 +54,12 @@ def segment_candidates(task: CuttingTask, segment_index: int, n: int, rng: np.ra
     clear = cKDTree(task.trajectory.dense).query(rest)[0] > band_width(cfg)
     n_segments = len(task.order)
     delta = band_width(cfg) + (50.0 if n_segments > 2 else 100.0)
-    near = cKDTree(task.trajectory.segments[segment_index].points).query(rest)[0] <= delta
-    ids = np.flatnonzero(free & clear & near)
+    to_segment = cKDTree(task.trajectory.segments[segment_index].points).query(rest)[0]
+    ids = np.flatnonzero(free & clear & (to_segment <= delta))
+    if not len(ids):  # a segment tucked inside the contour (a hook's curl): widen Eq. 4 to the nearest free room
+        allowed = np.flatnonzero(free & clear)
+        ids = allowed[to_segment[allowed] <= to_segment[allowed].min() + delta - band_width(cfg)] \
+            if len(allowed) else allowed
     kept: list[int] = []
     blocked = np.zeros(len(rest), dtype=bool)
     for v in rng.permutation(ids):  # prune direct neighbours of every kept vertex
