@@ -148,12 +148,12 @@ def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool
         todo.append(i)
     bar = tqdm(total=len(specs), initial=len(done), desc="units", unit="unit", disable=not progress)
 
+    failures: list[tuple[int, dict]] = []
+
     def store(i: int, record: dict) -> None:
         if "error" in record:
-            bar.close()
-            if record.get("user_error"):
-                raise BenchmarkError(record["error"])
-            raise RuntimeError(f"unit shape {specs[i].contour.id} / {specs[i].method} crashed:\n{record['error']}")
+            failures.append((i, record))
+            return
         write_json_atomic(specs[i].path(out), record)
         done[i] = record
         bar.set_postfix_str(f"shape {specs[i].contour.id} {specs[i].method}")
@@ -162,11 +162,24 @@ def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool
     if workers <= 1 or len(todo) <= 1:
         for i in todo:
             store(i, _guarded(specs[i]))
+            if failures:
+                break
     else:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures = {pool.submit(_guarded, specs[i]): i for i in todo}
             for future in as_completed(futures):
+                if future.cancelled():
+                    continue
                 store(futures[future], future.result())
+                if failures:  # stop starting units; those already running finish and are kept
+                    for pending in futures:
+                        pending.cancel()
+    if failures:
+        bar.close()
+        i, record = failures[0]
+        if record.get("user_error"):
+            raise BenchmarkError(record["error"])
+        raise RuntimeError(f"unit shape {specs[i].contour.id} / {specs[i].method} crashed:\n{record['error']}")
     bar.close()
     return [done[i] for i in range(len(specs))]

@@ -95,3 +95,17 @@ def test_units_tested_on_other_sheets_share_the_training_key():
     assert specs[0].train_key() == specs[1].train_key()
     other = UnitSpec("spring", BUILTIN_CONTOURS[11], "drl", 5, 0, nominal.replace(rows=10, cols=10), TaskConfig())
     assert other.train_key() != specs[0].train_key()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_failing_unit_keeps_the_finished_ones(tmp_path, workers):
+    from benchmark.config import SheetConfig
+    from benchmark.contours import BUILTIN_CONTOURS
+    from benchmark.runner import UnitSpec, run_units
+    from benchmark.task import TaskConfig
+
+    good = UnitSpec("spring", BUILTIN_CONTOURS[11], "no-tension", 1, 0, SheetConfig(), TaskConfig())
+    bad = UnitSpec("spring", BUILTIN_CONTOURS[12], "fixed", 1, 0, SheetConfig(), TaskConfig(), {"n_candidates": "x"})
+    with pytest.raises(RuntimeError, match="unit shape 12 / fixed crashed"):
+        run_units([good, bad], tmp_path, workers=workers, progress=False)
+    assert good.path(tmp_path).is_file() and not bad.path(tmp_path).exists()
