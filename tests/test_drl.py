@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import json
 import zipfile
 
@@ -20,12 +19,6 @@ from benchmark.physics import make_backend
 from benchmark.runner import UnitSpec, run_units
 from benchmark.suite.cutting import DISCRETE_MOVES
 from benchmark.task import CuttingTask, Episode, TaskConfig
-
-try:
-    importlib.import_module("benchmark.physics.mujoco_backend")
-    HAS_MUJOCO = True
-except ImportError:
-    HAS_MUJOCO = False
 
 TINY = {"n_steps": 100, "iterations": 2}  # about 2 x 100 steps: a smoke training, not a useful policy
 SHAPE = 11  # the shortest episode (50 steps)
@@ -179,8 +172,7 @@ def test_registry_builds_drl():
         make_policy("drl", n_candidates=0)
 
 
-@pytest.mark.parametrize("backend", ["spring", pytest.param("mujoco", marks=pytest.mark.skipif(
-    not HAS_MUJOCO, reason="mujoco backend not importable"))])
+@pytest.mark.parametrize("backend", ["spring", "mujoco"])
 def test_runner_trains_and_tests_drl(backend, tmp_path):
     spec = UnitSpec(backend, BUILTIN_CONTOURS[SHAPE], "drl", 2, 0, SheetConfig(), TaskConfig(),
                     {"n_candidates": 1, "overrides": {"n_steps": 50, "iterations": 1}}, str(tmp_path))

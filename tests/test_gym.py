@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import warnings
 
 import gymnasium
@@ -14,15 +13,8 @@ from benchmark import suite
 from benchmark.errors import InvalidInput
 from benchmark.gym import CuttingEnv, state_vector
 
-try:
-    importlib.import_module("benchmark.physics.mujoco_backend")
-    HAS_MUJOCO = True
-except ImportError:
-    HAS_MUJOCO = False
-NEEDS_MUJOCO = pytest.mark.skipif(not HAS_MUJOCO, reason="mujoco backend not importable")
 
-
-@pytest.mark.parametrize("backend", ["spring", pytest.param("mujoco", marks=NEEDS_MUJOCO)])
+@pytest.mark.parametrize("backend", ["spring", "mujoco"])
 @pytest.mark.parametrize("action", ["discrete", "continuous"])
 def test_check_env_passes_without_warnings(backend, action):
     env = CuttingEnv.load("cut_11_diagonal", backend=backend, task_kwargs={"action": action})

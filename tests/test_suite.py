@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
-
 import dm_env
 import numpy as np
 import pytest
@@ -14,16 +12,9 @@ from benchmark.errors import InvalidInput
 from benchmark.suite.cutting import DISCRETE_MOVES
 from benchmark.task import Episode
 
-try:
-    importlib.import_module("benchmark.physics.mujoco_backend")
-    HAS_MUJOCO = True
-except ImportError:
-    HAS_MUJOCO = False
-NEEDS_MUJOCO = pytest.mark.skipif(not HAS_MUJOCO, reason="mujoco backend not importable")
-
 
 def mujoco_cases(*names):
-    return [pytest.param("mujoco", name, marks=NEEDS_MUJOCO, id=f"mujoco-{name}") for name in names]
+    return [pytest.param("mujoco", name, id=f"mujoco-{name}") for name in names]
 
 
 CASES = [("spring", name) for name in suite.ALL_TASKS] + mujoco_cases(*suite.ALL_TASKS)
