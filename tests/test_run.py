@@ -109,3 +109,27 @@ def test_a_failing_unit_keeps_the_finished_ones(tmp_path, workers):
     with pytest.raises(RuntimeError, match="unit shape 12 / fixed crashed"):
         run_units([good, bad], tmp_path, workers=workers, progress=False)
     assert good.path(tmp_path).is_file() and not bad.path(tmp_path).exists()
+
+
+def test_an_unstable_simulation_is_recorded_as_failed_not_scored(tmp_path, monkeypatch):
+    from benchmark import report
+    from benchmark.config import SheetConfig
+    from benchmark.contours import BUILTIN_CONTOURS
+    from benchmark.errors import SimulationUnstable
+    from benchmark.physics.spring import SpringBackend
+    from benchmark.runner import UnitSpec, run_units
+    from benchmark.task import TaskConfig
+
+    real_update = SpringBackend.update
+
+    def exploding(self):
+        if self.updates >= 230:
+            raise SimulationUnstable(f"spring backend went unstable at update {self.updates}")
+        real_update(self)
+
+    monkeypatch.setattr(SpringBackend, "update", exploding)
+    spec = UnitSpec("spring", BUILTIN_CONTOURS[11], "no-tension", 2, 0, SheetConfig(), TaskConfig())
+    [unit] = run_units([spec], tmp_path, progress=False)
+    assert [r["status"] for r in unit["rows"]] == ["failed: spring backend went unstable at update 230"] * 2
+    [entry] = report.summarise(unit["rows"], [11], ["no-tension"])
+    assert entry["failed"] == 2 and entry["score_mean"] != entry["score_mean"]  # NaN: nothing was scored
