@@ -178,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
         plot_axis(summary, methods, args.axis, out / "robustness.png", title)
         write_json_atomic(out / "config.json", {
             "command": command, "args": vars(args), "values": values, "nominal": dataclasses.asdict(nominal),
+            "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
+                       "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
             "versions": _versions(), "git_commit": _git_commit(),
             "wall_s_this_invocation": round(time.perf_counter() - began, 2),
         })  # fmt: skip
