@@ -341,29 +341,33 @@ def _raw_points(entry, key: str, where: str, k: int) -> np.ndarray:
     return pts
 
 
-def _own_format(entries, where: str) -> list[Contour]:
+def _read_entries(entries, where: str, key: str, frame: str, to_sheet, name_of) -> list[Contour]:
+    """Contours of one file format: ``to_sheet`` maps the file's (n, 2) points to the sheet frame."""
     contours = []
     for k, entry in enumerate(entries):
         cid = _field(entry, "id", int, where, k)
-        name = _field(entry, "name", str, where, k)
+        name = name_of(entry, cid, k)
         closed = _field(entry, "closed", bool, where, k)
-        raw = _raw_points(entry, "points", where, k)
-        pts = SHEET_MIN + SHEET_SPAN * raw
-        contours.append(make_contour(cid, name, closed, pts, where, ("normalised", raw)))
+        raw = _raw_points(entry, key, where, k)
+        contours.append(make_contour(cid, name, closed, to_sheet(raw), where, (frame, raw)))
     return contours
+
+
+def _own_format(entries, where: str) -> list[Contour]:
+    return _read_entries(entries, where, "points", "normalised", lambda raw: SHEET_MIN + SHEET_SPAN * raw,
+                         lambda entry, cid, k: _field(entry, "name", str, where, k))
+
+
+def _design_to_sheet(raw: np.ndarray) -> np.ndarray:
+    """Design grid to sheet frame; points at most one design cell off the sheet snap onto its edge."""
+    pts = DESIGN_ORIGIN + DESIGN_CELL * raw
+    near = (pts >= SHEET_MIN - DESIGN_CELL) & (pts <= SHEET_MAX + DESIGN_CELL)
+    return np.where(near, np.clip(pts, SHEET_MIN, SHEET_MAX), pts)
 
 
 def _design_format(entries, where: str) -> list[Contour]:
-    contours = []
-    for k, entry in enumerate(entries):
-        cid = _field(entry, "id", int, where, k)
-        closed = _field(entry, "closed", bool, where, k)
-        raw = _raw_points(entry, "points_design_grid", where, k)
-        pts = DESIGN_ORIGIN + DESIGN_CELL * raw
-        near = (pts >= SHEET_MIN - DESIGN_CELL) & (pts <= SHEET_MAX + DESIGN_CELL)
-        pts = np.where(near, np.clip(pts, SHEET_MIN, SHEET_MAX), pts)
-        contours.append(make_contour(cid, f"design_{cid}", closed, pts, where, ("design grid", raw)))
-    return contours
+    return _read_entries(entries, where, "points_design_grid", "design grid", _design_to_sheet,
+                         lambda entry, cid, k: f"design_{cid}")
 
 
 def load_contours(path) -> dict[int, Contour]:

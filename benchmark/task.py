@@ -212,7 +212,8 @@ class Episode:
         self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
         self._segment_steps = [positions.count(p) for p in positions]
         self._directions = [self._direction(s) for s in self.steps]
-        self._fiducials_rest = backend.state().rest[task.fiducial_ids]
+        self._rest = backend.state().rest  # (N, 3) fixed for the backend's life
+        self._fiducials_rest = self._rest[task.fiducial_ids]
 
     def _direction(self, step: Step) -> np.ndarray:
         """(2,) unit cutting direction at the step's first point (along its segment)."""
@@ -286,9 +287,9 @@ class Episode:
         path = self._paths.setdefault(step.segment_index, [])
         for x, y in step.points:
             self.backend.set_scissors(x, y)
-            if self.track:
-                state = self.backend.state()
-                path.append(geometry.to_rest_frame(state.rest, state.positions, state.rows, state.cols,
+            if self.track:  # positions only: a full state() would copy every mask each update
+                cfg = self.task.config
+                path.append(geometry.to_rest_frame(self._rest, self.backend.positions(), cfg.rows, cfg.cols,
                                                    np.array([x, y])))
             self.backend.update()
         self.backend.set_scissors(None, None)
@@ -349,9 +350,8 @@ def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConf
         return _ORDER_CACHE[key]
     reference = config.replace(noise_sigma=0.0)
     backend = SpringBackend(reference)
-    task = CuttingTask(contour, reference, task_config, order=tuple(range(len(build_trajectory(
-        contour, max_points=task_config.max_points).segments))))
-    best_order, best_score = task.order, -np.inf
+    task = CuttingTask(contour, reference, task_config)
+    best_order, best_score = None, -np.inf
     for order in segment_orders(task.n_segments):
         task._order = order
         score = Episode(task, backend, track_cut_path=False).run(None, seed=0).score
