@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchmark.task import Observation
+from benchmark.tasks.episode import Observation
 
 from .fixed import Fixed
 

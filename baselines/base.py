@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from benchmark.task import CuttingTask, Observation
+from benchmark.tasks.episode import CuttingTask, Observation
 
 
 @runtime_checkable

@@ -10,7 +10,7 @@ command, hyperparameters, per-candidate scores) are written there, and a rerun
 loads the checkpoints it finds instead of training again.
 
 The trained policy acts through the common interface: ``act`` maps the
-observation's RL state (:func:`benchmark.gym.state_vector`) through the sb3
+observation's RL state (:func:`benchmark.envs.gym_adapter.state_vector`) through the sb3
 policy to a one-unit pinch move.
 """
 
@@ -20,8 +20,6 @@ import copy
 import io
 import json
 import random
-import shlex
-import sys
 import time
 import zipfile
 from pathlib import Path
@@ -32,15 +30,16 @@ import yaml
 from sb3_contrib import TRPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from benchmark import suite
-from benchmark.errors import BenchmarkError, InvalidInput, unknown_choice
-from benchmark.gym import CuttingEnv, state_vector
-from benchmark.io import write_bytes_atomic, write_json_atomic
-from benchmark.suite.cutting import ACTIONS, action_to_move
-from benchmark.task import CuttingTask, Episode, Observation
+from benchmark.core.atomic_io import write_bytes_atomic, write_json_atomic
+from benchmark.core.errors import BenchmarkError, InvalidInput, unknown_choice
+from benchmark.core.provenance import command_line, package_version
+from benchmark.envs import suite
+from benchmark.envs.gym_adapter import CuttingEnv, state_vector
+from benchmark.envs.suite.cutting import ACTIONS, action_to_move
+from benchmark.tasks.candidates import sample_candidates
+from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
 from .base import ScriptedPolicy
-from .candidates import sample_candidates
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "trpo.yml"
 HYPERPARAM_KEYS = ("net_arch", "activation", "n_steps", "n_envs", "iterations", "target_kl", "gamma", "gae_lambda",
@@ -120,7 +119,6 @@ def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, 
     The environments of the batch run on ``backend`` and deep copies of it.
     """
     seed_everything(seed)
-    task.choose_order()
     n_envs, per_env = batch_layout(params, len(task.schedule()))
     backends = [backend] + [copy.deepcopy(backend) for _ in range(n_envs - 1)]
 
@@ -262,12 +260,12 @@ class DRL(ScriptedPolicy):
         if self.run_dir is None:
             return
         write_json_atomic(Path(self.run_dir) / "config.json", {
-            "method": self.name, "command": _command(),
+            "method": self.name, "command": command_line(),
             "args": {"n_candidates": self.n_candidates, "seed": self.seed, "action": self.action,
                      "hyperparams": str(self.hyperparams or HYPERPARAMS), "overrides": self.overrides},
             "hyperparams": params, "candidates": self.candidates, "best": best,
-            "versions": {"torch": torch.__version__, "sb3_contrib": _version("sb3_contrib"),
-                         "stable_baselines3": _version("stable_baselines3")},
+            "versions": {"torch": torch.__version__, "sb3_contrib": package_version("sb3_contrib"),
+                         "stable_baselines3": package_version("stable_baselines3")},
         })  # fmt: skip
 
     def pinch_point(self, segment_position: int) -> tuple[float, float] | None:
@@ -308,20 +306,3 @@ class DRL(ScriptedPolicy):
             raise InvalidInput(f"DRL checkpoint was trained on contour {want[0]} with fiducials {want[1]}; "
                                f"this task is contour {have[0]} with fiducials {have[1]} (valid: the same task "
                                "and task seed)")
-
-
-def _command() -> str:
-    """The command line of this process, as typed (``python -m benchmark.run ...`` for the study)."""
-    argv = list(sys.argv)
-    if argv and argv[0].endswith(("benchmark/run.py", "benchmark\\run.py")):
-        argv[0:1] = ["-m", "benchmark.run"]
-    return shlex.join(["python", *argv])
-
-
-def _version(package: str) -> str | None:
-    from importlib import metadata
-
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return None

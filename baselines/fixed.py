@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchmark.task import CuttingTask, Episode
+from benchmark.tasks.candidates import sample_candidates
+from benchmark.tasks.episode import CuttingTask, Episode
 
 from .base import ScriptedPolicy
-from .candidates import sample_candidates
 
 
 class Fixed(ScriptedPolicy):

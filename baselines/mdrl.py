@@ -3,15 +3,15 @@
 ``prepare(task, backend)`` follows the paper's four steps:
 
 1. Candidates: the sheet's free vertices that do not conflict with the cut (outside the band
-   around the contour of :func:`baselines.candidates.band_width`), grouped per segment: a vertex is
+   around the contour of :func:`benchmark.tasks.candidates.band_width`), grouped per segment: a vertex is
    a candidate of segment i when it lies within ``delta`` of the segment (Eq. 4). The paper's
    delta (50 with more than 2 segments, else 100) is measured here from the band's edge, because
    the band itself is about 52 units wide. A segment with no such vertex (one tucked inside the
    contour) takes the free vertices nearest to it instead, within the same extra distance.
-2. Pruning: direct grid neighbours of a kept candidate are dropped; 30 candidates are drawn per
+2. Pruning: the 8 grid neighbours of a kept candidate are dropped; 30 candidates are drawn per
    segment (10 with more than 2 segments).
 3. Local training: a TRPO policy (the DRL baseline's settings) is trained for a candidate on its
-   segment alone (:meth:`benchmark.task.CuttingTask.local`). As in the paper only the last
+   segment alone (:meth:`benchmark.tasks.episode.CuttingTask.local`). As in the paper only the last
    segment of the cutting order is tensioned by DRL, the other pinch points are held fixed, so
    only the last segment's candidates are trained.
 4. The cutting order is the task's (the best no-tension permutation, the paper's step 4); then
@@ -34,14 +34,14 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from benchmark.errors import BenchmarkError
-from benchmark.io import write_json_atomic
+from benchmark.core.atomic_io import write_json_atomic
+from benchmark.core.errors import BenchmarkError
 from benchmark.physics.base import clip_mask, rest_grid
-from benchmark.task import CuttingTask, Episode, Observation
+from benchmark.tasks.candidates import band_width
+from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
 from . import drl
 from .base import ScriptedPolicy
-from .candidates import band_width
 
 
 def segment_candidates(task: CuttingTask, segment_index: int, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -113,7 +113,7 @@ class MDRL(ScriptedPolicy):
 
     def prepare(self, task: CuttingTask, backend) -> None:
         began = time.perf_counter()
-        order = task.choose_order()
+        order = task.order
         per_segment = self.few_candidates if len(order) > 2 else self.n_candidates
         rng = np.random.default_rng([self.seed, task.contour.id, 7])
         groups = [segment_candidates(task, k, per_segment, rng) for k in order]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from benchmark.errors import unknown_choice
+from benchmark.core.errors import unknown_choice
 
 METHODS = {
     "no-tension": ("baselines.no_tension", "NoTension"),

@@ -11,8 +11,8 @@ import statistics
 import sys
 import time
 
-from .cli_util import add_sheet_args, exit_on_user_error, sheet_config_from_args
-from .physics import BACKENDS, make_backend
+from benchmark.experiments.cli import add_sheet_args, exit_on_user_error, sheet_config_from_args
+from benchmark.physics import BACKENDS, make_backend
 
 
 def measure_updates(backend, updates: int) -> float:

@@ -16,9 +16,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .cli_util import exit_on_user_error
-from .errors import BenchmarkError
-from .recording import read_recording
+from benchmark.core.errors import BenchmarkError
+from benchmark.experiments.cli import exit_on_user_error
+from benchmark.media.recording import read_recording
 
 
 def has_display() -> bool:

@@ -1,6 +1,6 @@
 """A per-vertex pure-Python statement of the 2017 update rules, used to check the numba kernel.
 
-Deliberately naive: it follows REFERENCE_SIMULATOR.md line by line, in the
+Deliberately naive: it follows docs/simulator.md line by line, in the
 sequential spring order (vertices row by row, upper spring then left spring).
 """
 

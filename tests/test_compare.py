@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 
-from benchmark.compare import compare_markdown, rank_agreement, static_check
-from benchmark.config import SheetConfig
+from benchmark.core.config import SheetConfig
+from benchmark.experiments.comparison import compare_markdown, rank_agreement, static_check
 
 
 def entry(shape, method, score, improvement=None):

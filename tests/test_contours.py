@@ -3,17 +3,10 @@ import json
 import numpy as np
 import pytest
 
-from benchmark.contours import (
-    BUILTIN_CONTOURS,
-    compress_ids,
-    dump_contours,
-    get_contour,
-    load_contours,
-    make_contour,
-    parse_shapes,
-)
-from benchmark.errors import InvalidInput
-from benchmark.trajectory import build_trajectory, is_loop
+from benchmark.core.contour_files import dump_contours, load_contours
+from benchmark.core.contours import BUILTIN_CONTOURS, compress_ids, get_contour, is_loop, make_contour, parse_shapes
+from benchmark.core.errors import InvalidInput
+from benchmark.core.trajectory import build_trajectory
 
 NAMES = {
     1: "circle",
@@ -75,8 +68,8 @@ def test_builtin_geometry(cid):
 def test_builtin_contours_keep_the_2017_score_meaningful(cid):
     """At 25 x 25 the shape band separates the score's fill seeds: corner (0, 0) and (4, 0) outside,
     the centre cell inside and off the band (otherwise a no-cut sheet would score as cut)."""
-    from benchmark.config import SheetConfig
-    from benchmark.metrics import flood_fill, shape_cells
+    from benchmark.core.config import SheetConfig
+    from benchmark.core.metrics import flood_fill, shape_cells
     from benchmark.physics.base import rest_grid
 
     shape = shape_cells(rest_grid(SheetConfig()), 25, 25, build_trajectory(BUILTIN_CONTOURS[cid]).dense, 10.0)

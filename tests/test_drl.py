@@ -12,20 +12,21 @@ import torch
 from baselines import drl
 from baselines.drl import DRL, load_checkpoint, load_hyperparams
 from baselines.registry import make_policy
-from benchmark.config import SheetConfig
-from benchmark.contours import BUILTIN_CONTOURS
-from benchmark.errors import BenchmarkError, InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import BUILTIN_CONTOURS
+from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.envs.suite.cutting import DISCRETE_MOVES
+from benchmark.experiments.runner import UnitSpec, run_units
 from benchmark.physics import make_backend
-from benchmark.runner import UnitSpec, run_units
-from benchmark.suite.cutting import DISCRETE_MOVES
-from benchmark.task import CuttingTask, Episode, TaskConfig
+from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
+from benchmark.tasks.segment_order import ordered_task
 
 TINY = {"n_steps": 100, "iterations": 2}  # about 2 x 100 steps: a smoke training, not a useful policy
 SHAPE = 11  # the shortest episode (50 steps)
 
 
 def _task(shape: int = SHAPE, seed: int = 0) -> CuttingTask:
-    return CuttingTask(BUILTIN_CONTOURS[shape], seed=seed)
+    return ordered_task(BUILTIN_CONTOURS[shape], seed=seed)
 
 
 @pytest.fixture(scope="module")

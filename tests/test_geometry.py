@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput
-from benchmark.geometry import mesh_triangles, to_rest_frame
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
+from benchmark.core.geometry import mesh_triangles, to_rest_frame
 from benchmark.physics.base import rest_grid
 
 CONFIG = SheetConfig()

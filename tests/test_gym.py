@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.env_checker import check_env
 
-from benchmark import suite
-from benchmark.errors import InvalidInput
-from benchmark.gym import CuttingEnv, state_vector
+from benchmark.core.errors import InvalidInput
+from benchmark.envs import suite
+from benchmark.envs.gym_adapter import CuttingEnv, state_vector
 
 
 @pytest.mark.parametrize("backend", ["spring", "mujoco"])

@@ -4,19 +4,19 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from baselines.candidates import band_width
 from baselines.mdrl import MDRL, segment_candidates
-from benchmark.contours import BUILTIN_CONTOURS
+from benchmark.core.contours import BUILTIN_CONTOURS
 from benchmark.physics import make_backend
-from benchmark.task import CuttingTask, Episode
+from benchmark.tasks.candidates import band_width
+from benchmark.tasks.episode import Episode
+from benchmark.tasks.segment_order import ordered_task
 
 TINY = {"iterations": 1, "n_steps": 60}
 
 
 @pytest.fixture(scope="module")
 def bean():
-    task = CuttingTask(BUILTIN_CONTOURS[8])  # 4 segments
-    task.choose_order()
+    task = ordered_task(BUILTIN_CONTOURS[8])  # 4 segments
     return task
 
 
@@ -35,7 +35,7 @@ def test_segment_candidates_follow_eq4_and_pruning(bean):
 
 
 def test_tiny_mdrl_prepares_a_plan_and_resumes(tmp_path):
-    task = CuttingTask(BUILTIN_CONTOURS[5])  # 2 segments
+    task = ordered_task(BUILTIN_CONTOURS[5])  # 2 segments
     backend = make_backend("spring")
     policy = MDRL(n_candidates=2, seed=0, overrides=TINY, max_combinations=4)
     policy.run_dir = tmp_path

@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput
-from benchmark.metrics import (
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
+from benchmark.core.metrics import (
     dilate2x2,
     flood_fill,
     grid_score,

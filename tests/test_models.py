@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
 from benchmark.physics.base import clip_mask, rest_grid
 from benchmark.physics.mujoco_layout import build_layout
 from benchmark.physics.mujoco_model import (

@@ -8,8 +8,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput, SimulationUnstable
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput, SimulationUnstable
 from benchmark.physics import make_backend
 from benchmark.physics import mujoco_backend as mb
 from benchmark.physics.base import Backend, rest_grid

@@ -7,13 +7,14 @@ import sys
 import numpy as np
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.contours import BUILTIN_CONTOURS
-from benchmark.errors import InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import BUILTIN_CONTOURS
+from benchmark.core.errors import InvalidInput
+from benchmark.media.observers import MediaOptions
+from benchmark.media.recording import ENTITIES, EpisodeRecorder, read_recording
 from benchmark.physics import make_backend
-from benchmark.recording import ENTITIES, EpisodeRecorder, read_recording
-from benchmark.task import CuttingTask, Episode, TaskConfig
-from benchmark.video import MediaOptions
+from benchmark.tasks.episode import Episode, TaskConfig
+from benchmark.tasks.segment_order import ordered_task
 
 SHORT = TaskConfig(max_points=40)
 
@@ -30,7 +31,7 @@ class Pull:
 
 def short_episode(backend="spring"):
     config = SheetConfig()
-    return Episode(CuttingTask(BUILTIN_CONTOURS[1], config, SHORT), make_backend(backend, config))
+    return Episode(ordered_task(BUILTIN_CONTOURS[1], config, SHORT), make_backend(backend, config))
 
 
 @pytest.fixture(scope="module")
@@ -78,14 +79,16 @@ def test_aborted_episode_still_leaves_a_readable_file(tmp_path):
 def test_no_rerun_or_mujoco_import_without_recording():
     code = (
         "import sys\n"
-        "from benchmark.config import SheetConfig\n"
-        "from benchmark.contours import BUILTIN_CONTOURS\n"
+        "from benchmark.core.config import SheetConfig\n"
+        "from benchmark.core.contours import BUILTIN_CONTOURS\n"
         "from benchmark.physics import make_backend\n"
-        "from benchmark.task import CuttingTask, Episode, TaskConfig\n"
-        "import benchmark.run, benchmark.runner, benchmark.video, benchmark.recording\n"
+        "from benchmark.tasks.episode import Episode, TaskConfig\n"
+        "from benchmark.tasks.segment_order import ordered_task\n"
+        "import benchmark.run, benchmark.experiments.runner, benchmark.video, benchmark.media.recording\n"
+        "import benchmark.media.observers\n"
         "c = SheetConfig()\n"
-        "Episode(CuttingTask(BUILTIN_CONTOURS[1], c, TaskConfig(max_points=20)), make_backend('spring', c)).run(None)\n"
-        "assert benchmark.video.MediaOptions().observer('x', c) is None\n"
+        "Episode(ordered_task(BUILTIN_CONTOURS[1], c, TaskConfig(max_points=20)), make_backend('spring', c)).run(None)\n"
+        "assert benchmark.media.observers.MediaOptions().observer('x', c) is None\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'rerun_bindings', 'mujoco', 'imageio')))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
@@ -129,8 +132,8 @@ def test_view_bad_file_is_one_error_line(tmp_path):
 
 
 def test_suite_environment_records_each_episode(tmp_path):
-    from benchmark import suite
-    from benchmark.video import MediaOptions
+    from benchmark.envs import suite
+    from benchmark.media.observers import MediaOptions
 
     media = MediaOptions(record_dir=str(tmp_path))
     env = suite.load("cut_11_diagonal", task_kwargs={"media": media})

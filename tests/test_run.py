@@ -83,10 +83,10 @@ def test_contour_file_outside_the_sheet_is_rejected(finished_run, tmp_path):
 
 
 def test_units_tested_on_other_sheets_share_the_training_key():
-    from benchmark.config import SheetConfig
-    from benchmark.contours import BUILTIN_CONTOURS
-    from benchmark.runner import UnitSpec
-    from benchmark.task import TaskConfig
+    from benchmark.core.config import SheetConfig
+    from benchmark.core.contours import BUILTIN_CONTOURS
+    from benchmark.experiments.runner import UnitSpec
+    from benchmark.tasks.episode import TaskConfig
 
     nominal = SheetConfig()
     specs = [UnitSpec("spring", BUILTIN_CONTOURS[11], "drl", 5, 0, nominal.replace(gravity=g), TaskConfig(),
@@ -99,10 +99,10 @@ def test_units_tested_on_other_sheets_share_the_training_key():
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_failing_unit_keeps_the_finished_ones(tmp_path, workers):
-    from benchmark.config import SheetConfig
-    from benchmark.contours import BUILTIN_CONTOURS
-    from benchmark.runner import UnitSpec, run_units
-    from benchmark.task import TaskConfig
+    from benchmark.core.config import SheetConfig
+    from benchmark.core.contours import BUILTIN_CONTOURS
+    from benchmark.experiments.runner import UnitSpec, run_units
+    from benchmark.tasks.episode import TaskConfig
 
     good = UnitSpec("spring", BUILTIN_CONTOURS[11], "no-tension", 1, 0, SheetConfig(), TaskConfig())
     bad = UnitSpec("spring", BUILTIN_CONTOURS[12], "fixed", 1, 0, SheetConfig(), TaskConfig(), {"n_candidates": "x"})
@@ -112,13 +112,13 @@ def test_a_failing_unit_keeps_the_finished_ones(tmp_path, workers):
 
 
 def test_an_unstable_simulation_is_recorded_as_failed_not_scored(tmp_path, monkeypatch):
-    from benchmark import report
-    from benchmark.config import SheetConfig
-    from benchmark.contours import BUILTIN_CONTOURS
-    from benchmark.errors import SimulationUnstable
+    from benchmark.core.config import SheetConfig
+    from benchmark.core.contours import BUILTIN_CONTOURS
+    from benchmark.core.errors import SimulationUnstable
+    from benchmark.experiments import report
+    from benchmark.experiments.runner import UnitSpec, run_units
     from benchmark.physics.spring import SpringBackend
-    from benchmark.runner import UnitSpec, run_units
-    from benchmark.task import TaskConfig
+    from benchmark.tasks.episode import TaskConfig
 
     real_update = SpringBackend.update
 

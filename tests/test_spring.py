@@ -1,10 +1,10 @@
-"""Rules of the `spring` reference backend (REFERENCE_SIMULATOR.md) and its determinism."""
+"""Rules of the `spring` reference backend (docs/simulator.md) and its determinism."""
 
 import numpy as np
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
 from benchmark.physics import make_backend
 from benchmark.physics.spring import SpringBackend
 from tests.spring_reference import python_update

@@ -4,9 +4,10 @@ import csv
 
 import pytest
 
-from benchmark.config import SheetConfig
-from benchmark.errors import InvalidInput
-from benchmark.study import main, parse_values, sheet_for
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
+from benchmark.experiments.axes import parse_values, sheet_for
+from benchmark.study import main
 
 
 def test_gravity_study_writes_its_table(tmp_path):

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from dm_env import specs
 
-from benchmark import suite
-from benchmark.errors import InvalidInput
-from benchmark.suite.cutting import DISCRETE_MOVES
-from benchmark.task import Episode
+from benchmark.core.errors import InvalidInput
+from benchmark.envs import suite
+from benchmark.envs.suite.cutting import DISCRETE_MOVES
+from benchmark.tasks.episode import Episode
 
 
 def mujoco_cases(*names):
@@ -124,7 +124,7 @@ def test_same_seed_same_trajectory(backend, name):
 
 
 def test_hold_still_scores_as_the_study_episode():
-    """The suite reuses benchmark.task.Episode: holding still scores what a fixed pinch scores there."""
+    """The suite reuses benchmark.tasks.episode.Episode: holding still scores what a fixed pinch scores there."""
     env = suite.load("cut_5_egg", task_kwargs={"random": 0})
     steps = _rollout(env, np.random.default_rng(0))
     random_score = steps[-1].reward
@@ -214,3 +214,25 @@ def test_bad_action_is_one_clear_error(variant, action, message):
         env.step(action)
     assert message in str(err.value) and "valid:" in str(err.value) and "\n" not in str(err.value)
     assert env.physics.step_index() == 0  # nothing was cut
+
+
+@pytest.mark.parametrize("when", ["reset", "step"])
+def test_a_diverging_sheet_raises_dm_controls_physics_error(when, monkeypatch):
+    """dm_control's convention: divergence surfaces as control.PhysicsError (and stays a SimulationUnstable,
+    so the study runner records the episode as failed)."""
+    from dm_control.rl import control
+
+    from benchmark.core.errors import SimulationUnstable
+    from benchmark.physics.spring import SpringBackend
+
+    def diverge(self, *args):
+        raise SimulationUnstable("spring backend went unstable (non-finite positions)")
+
+    env = suite.load("cut_11_diagonal")
+    if when == "step":
+        env.reset()
+    monkeypatch.setattr(SpringBackend, "settle" if when == "reset" else "update", diverge)
+    with pytest.raises(control.PhysicsError) as err:
+        env.reset() if when == "reset" else env.step(0)
+    assert isinstance(err.value, SimulationUnstable)
+    assert isinstance(err.value, suite.PhysicsError)

@@ -3,13 +3,12 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.contours import make_contour
-from benchmark.errors import InvalidInput
-from benchmark.trajectory import (
+from benchmark.core.contours import is_loop, make_contour
+from benchmark.core.errors import InvalidInput
+from benchmark.core.trajectory import (
     build_trajectory,
     halve,
     interpolate,
-    is_loop,
     reassemble_cut_path,
     scissors_path,
     segment_orders,

@@ -11,16 +11,19 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from benchmark import render
-from benchmark.config import SheetConfig
-from benchmark.contours import BUILTIN_CONTOURS
-from benchmark.errors import BenchmarkError, InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import BUILTIN_CONTOURS
+from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.experiments.cli import parse_size
+from benchmark.media import render
+from benchmark.media.observers import MediaOptions
+from benchmark.media.recording import read_recording
+from benchmark.media.render import RenderUnavailable, gauze_fraction, shared_renderer
+from benchmark.media.snapshot import snapshot
 from benchmark.physics import make_backend
-from benchmark.recording import read_recording
-from benchmark.render import RenderUnavailable, gauze_fraction, shared_renderer
-from benchmark.snapshot import snapshot
-from benchmark.task import CuttingTask, Episode, TaskConfig
-from benchmark.video import MediaOptions, main, parse_size
+from benchmark.tasks.episode import Episode, TaskConfig
+from benchmark.tasks.segment_order import ordered_task
+from benchmark.video import main
 
 SHORT = TaskConfig(max_points=40)
 SIZE = (160, 120)
@@ -47,7 +50,7 @@ class Keep:
 
 def short_episode(backend="spring"):
     config = SheetConfig()
-    return Episode(CuttingTask(BUILTIN_CONTOURS[1], config, SHORT), make_backend(backend, config)), config
+    return Episode(ordered_task(BUILTIN_CONTOURS[1], config, SHORT), make_backend(backend, config)), config
 
 
 @pytest.mark.parametrize("backend", ["spring", "mujoco"])

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import importlib
 
-from ..config import SheetConfig
-from ..errors import unknown_choice
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import unknown_choice
+
 from .base import Backend, SheetState
 
 BACKENDS = {

@@ -1,7 +1,7 @@
 """The backend protocol every gauze physics implements, and the sheet state it reports.
 
 Geometry in and out of a backend is in the sheet frame (see
-:mod:`benchmark.config`): sim units, rest-state coordinates of the reference
+:mod:`benchmark.core.config`): sim units, rest-state coordinates of the reference
 mesh, z up. A backend converts to its own units at this boundary and nowhere
 else. Vertices are numbered row-major: index ``i * cols + j`` is row i, col j.
 """
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import SheetConfig
-from ..errors import InvalidInput
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ class Backend(abc.ABC):
         cls._settled_cache = {}  # settle key -> snapshot, one cache per backend class
 
     def settle(self) -> None:
-        """Run ``config.settle_updates`` updates with no scissors and no pinch.
+        """Run ``config.settle_updates`` updates with the scissors lifted (a current pinch stays).
 
         A noise-free settle from rest is deterministic, so its result is computed once per
         :meth:`_settle_key` and restored afterwards. Subclasses provide ``updates``, ``pinched``,
@@ -141,7 +141,7 @@ class Backend(abc.ABC):
 
     @abc.abstractmethod
     def pinch(self, x: float, y: float) -> int:
-        """Grab every vertex whose current (x, y) lies strictly within the pinch radius.
+        """Grab every alive, unclipped vertex whose current (x, y) lies strictly within the pinch radius.
 
         Returns the number of grabbed vertices. Raises InvalidInput when (x, y)
         is off the sheet or grabs nothing.

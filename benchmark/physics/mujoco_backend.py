@@ -28,8 +28,9 @@ import copy
 import mujoco
 import numpy as np
 
-from ..config import SheetConfig
-from ..errors import InvalidInput, SimulationUnstable
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput, SimulationUnstable
+
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 from .mujoco_layout import SheetLayout, build_layout
 from .mujoco_model import SCALE, MujocoOptions, compile_model

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..config import SheetConfig
+from benchmark.core.config import SheetConfig
+
 from .base import clip_mask, rest_grid
 from .mujoco_model import FLEX_NAME, PINCH_BODY, SCALE, SCISSORS_BODY, body_name, pinch_eq_name
 

@@ -1,6 +1,6 @@
 """MJCF generator of the MuJoCo gauze: the cloth (``gauze.xml``) and its scene (``scene.xml``).
 
-One template builds the model for every :class:`~benchmark.config.SheetConfig`
+One template builds the model for every :class:`~benchmark.core.config.SheetConfig`
 (resolution, clip rule, gravity), so ``models/gauze/*.xml`` are never edited by
 hand: they are this module's output at the default configuration, rewritten by
 ``python -m benchmark.physics.mujoco_model`` (a test checks that they are up to
@@ -21,8 +21,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..config import REFERENCE_SPACING, SheetConfig
-from ..errors import InvalidInput
+from benchmark.core.config import REFERENCE_SPACING, SheetConfig
+from benchmark.core.errors import InvalidInput
+
 from .base import clip_mask
 
 SCALE = 1e-4  # metres per sim unit: 1 unit = 0.1 mm

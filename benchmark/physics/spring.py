@@ -1,4 +1,4 @@
-"""The `spring` backend: the 2017 gauze spring mesh (Eq. 2), as REFERENCE_SIMULATOR.md states it.
+"""The `spring` backend: the 2017 gauze spring mesh (Eq. 2), as docs/simulator.md states it.
 
 Positions are in sim units in the sheet frame (the 2017 code's own frame), so
 no conversion happens at the boundary. The per-update work runs in the numba
@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import SheetConfig
-from ..errors import InvalidInput, SimulationUnstable
+from benchmark.core.config import SheetConfig
+from benchmark.core.errors import InvalidInput, SimulationUnstable
+
 from . import spring_kernel
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 

@@ -1,6 +1,6 @@
 """Compiled update of the 2017 spring mesh (numba).
 
-One call of :func:`step` is one update of REFERENCE_SIMULATOR.md: constraint
+One call of :func:`step` is one update of docs/simulator.md (section 2): constraint
 relaxation, walls, cut test + Verlet step, removal of spring-less vertices and
 process noise. Arrays are modified in place.
 

@@ -121,3 +121,18 @@ def to_rest_frame(rest: np.ndarray, positions: np.ndarray, rows: int, cols: int,
         nearest = np.argmin(d2, axis=1)
         out[miss] = flat[miss] - (positions[nearest, :2] - r[nearest])
     return out.reshape(pts.shape)
+
+
+def world_points(positions: np.ndarray, config, rest_xy: np.ndarray) -> np.ndarray:
+    """Where material points at rest (K, 2) are now: bilinear interpolation of (N, 3) positions -> (K, 2).
+
+    ``config`` is the sheet's :class:`~benchmark.core.config.SheetConfig` (rows, cols, origin, spacing).
+    """
+    grid = positions[:, :2].reshape(config.rows, config.cols, 2)
+    u = np.clip((rest_xy[:, 0] - config.origin) / config.spacing_x, 0, config.cols - 1 - 1e-9)
+    w = np.clip((rest_xy[:, 1] - config.origin) / config.spacing_y, 0, config.rows - 1 - 1e-9)
+    j, i = u.astype(int), w.astype(int)
+    fu, fw = (u - j)[:, None], (w - i)[:, None]
+    top = grid[i, j] * (1 - fu) + grid[i, j + 1] * fu
+    bottom = grid[i + 1, j] * (1 - fu) + grid[i + 1, j + 1] * fu
+    return top * (1 - fw) + bottom * fw

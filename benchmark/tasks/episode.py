@@ -5,24 +5,27 @@ into segments cut towards +x), the segment order, the fiducial points and the
 schedule of one episode. An :class:`Episode` runs it step by step: at each
 step the policy sees an :class:`Observation`, returns a pinch move (dx, dy, dz)
 in sim units, and the scissors then advance ``points_per_step`` trajectory
-points, one backend update each (the 2017 rule "update, then move"). Between
-segments the scissors are lifted and lowered at the next notch point, and the
-policy may re-pinch (multiple pinch points, the seed paper's MDRL).
+points: each point is placed, then the backend makes one update (so each update
+cuts at the point just placed). The scissors are lifted after every step and
+lowered at the next step's first point; at a segment's start the policy may
+re-pinch (multiple pinch points, the seed paper's MDRL). The rules are stated in
+docs/episode.md.
 """
 
 from __future__ import annotations
 
+import copy
 import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import geometry, metrics
-from .config import SheetConfig
-from .contours import Contour
-from .errors import InvalidInput
-from .physics.base import Backend, clip_mask
-from .trajectory import Trajectory, build_trajectory, reassemble_cut_path, segment_orders
+from benchmark.core import geometry, metrics
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import Contour
+from benchmark.core.errors import InvalidInput
+from benchmark.core.trajectory import Trajectory, build_trajectory, reassemble_cut_path
+from benchmark.physics.base import Backend, clip_mask
 
 ORDER_RULES = ("best", "own")
 
@@ -97,7 +100,7 @@ class Observation:
     def marked_error(self) -> np.ndarray:
         if self.remaining is None or not len(self.remaining):
             return np.zeros(2)
-        marked = world_points(self.positions, self.config, self.remaining)
+        marked = geometry.world_points(self.positions, self.config, self.remaining)
         return marked[np.argmin(np.linalg.norm(marked - self.scissors, axis=1))] - self.scissors
 
     def vector(self, spacing: float = 20.0, max_displacement: float = 50.0) -> np.ndarray:
@@ -126,24 +129,14 @@ class EpisodeResult:
     state: object = None
 
 
-def world_points(positions: np.ndarray, config: SheetConfig, rest_xy: np.ndarray) -> np.ndarray:
-    """Where material points at rest (K, 2) are now: bilinear interpolation of (N, 3) positions -> (K, 2)."""
-    grid = positions[:, :2].reshape(config.rows, config.cols, 2)
-    u = np.clip((rest_xy[:, 0] - config.origin) / config.spacing_x, 0, config.cols - 1 - 1e-9)
-    w = np.clip((rest_xy[:, 1] - config.origin) / config.spacing_y, 0, config.rows - 1 - 1e-9)
-    j, i = u.astype(int), w.astype(int)
-    fu, fw = (u - j)[:, None], (w - i)[:, None]
-    top = grid[i, j] * (1 - fu) + grid[i, j + 1] * fu
-    bottom = grid[i + 1, j] * (1 - fu) + grid[i + 1, j + 1] * fu
-    return top * (1 - fw) + bottom * fw
-
-
 class CuttingTask:
     """Cutting one contour: trajectory, segment order, fiducials and schedule.
 
     ``seed`` picks the fiducial vertices (once per task, as in the seed paper).
-    The order is found lazily on first use with ``order_backend`` (default: the
-    episode's own backend) unless given explicitly.
+    ``order`` is the cutting order of the segments; without it, a single segment
+    or the rule "own" cut in the contour's own order, and a multi-segment task
+    under the rule "best" needs the order of the permutation search
+    (:func:`benchmark.tasks.segment_order.ordered_task` builds such a task).
     """
 
     def __init__(self, contour: Contour, config: SheetConfig | None = None, task_config: TaskConfig | None = None,
@@ -154,31 +147,39 @@ class CuttingTask:
         self.seed = seed
         self.trajectory: Trajectory = build_trajectory(contour, max_points=self.task_config.max_points)
         self.n_segments = len(self.trajectory.segments)
-        if order is not None and (len(set(order)) != len(order) or not set(order) <= set(range(self.n_segments))):
-            raise InvalidInput(f"invalid segment order {order!r}; valid: distinct segments of 0..{self.n_segments - 1}")
-        self._order = tuple(order) if order is not None else None
+        if order is None and (self.task_config.order == "own" or self.n_segments == 1):
+            order = tuple(range(self.n_segments))
+        self._order = None if order is None else self._checked_order(order)
         rng = np.random.default_rng(seed)
         candidates = np.flatnonzero(~clip_mask(self.config))
         self.fiducial_ids = np.sort(rng.choice(candidates, size=self.task_config.n_fiducials, replace=False))
+        self.fiducial_ids.setflags(write=False)  # shared by with_order() copies
 
     # -- order -----------------------------------------------------------------------
     @property
     def order(self) -> tuple[int, ...]:
+        """The cutting order of the segments (indices into ``trajectory.segments``)."""
         if self._order is None:
-            raise RuntimeError("segment order not chosen yet: call task.choose_order()")
-        return self._order
-
-    def choose_order(self) -> tuple[int, ...]:
-        """Pick the segment order once: the reference order of this contour (see :func:`reference_order`)."""
-        if self._order is None:
-            own = self.task_config.order == "own" or self.n_segments == 1
-            self._order = tuple(range(self.n_segments)) if own else reference_order(
-                self.contour, self.config, self.task_config)
+            raise InvalidInput(f"contour {self.contour.id} has {self.n_segments} segments and no cutting order; "
+                               "valid: give order=..., or build the task with "
+                               "benchmark.tasks.segment_order.ordered_task()")
         return self._order
 
     def local(self, segment_index: int) -> CuttingTask:
         """The same task cutting only one segment (the seed paper's local training, step 3)."""
-        return CuttingTask(self.contour, self.config, self.task_config, self.seed, order=(segment_index,))
+        return self.with_order((segment_index,))
+
+    def with_order(self, order: tuple[int, ...]) -> CuttingTask:
+        """The same task (contour, sheet, fiducials; shared, read-only) cutting its segments in ``order``."""
+        task = copy.copy(self)
+        task._order = self._checked_order(order)
+        return task
+
+    def _checked_order(self, order) -> tuple[int, ...]:
+        order = tuple(order)
+        if len(set(order)) != len(order) or not set(order) <= set(range(self.n_segments)):
+            raise InvalidInput(f"invalid segment order {order!r}; valid: distinct segments of 0..{self.n_segments - 1}")
+        return order
 
     # -- schedule ----------------------------------------------------------------------
     def schedule(self) -> list[Step]:
@@ -206,7 +207,6 @@ class Episode:
         self.task = task
         self.backend = backend
         self.track = task.task_config.track_cut_path if track_cut_path is None else track_cut_path
-        task.choose_order()
         self.steps = task.schedule()
         positions = [s.segment_position for s in self.steps]
         self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
@@ -317,7 +317,7 @@ class Episode:
 
         ``observer``, when given, is called as ``observer(episode, phase)`` after the
         reset ("reset"), after every step ("step") and once the episode is over
-        ("end"); recordings and videos (:mod:`benchmark.video`) hook in this way.
+        ("end"); recordings and videos (:mod:`benchmark.media`) hook in this way.
         """
         provider = None if policy is None else policy.pinch_point
         obs = self.reset(seed, pinch_point=provider)
@@ -332,30 +332,3 @@ class Episode:
         if observer is not None:
             observer(self, "end")
         return result
-
-
-_ORDER_CACHE: dict[tuple, tuple[int, ...]] = {}
-
-
-def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConfig) -> tuple[int, ...]:
-    """The segment order of the study's step 4: every permutation cut with no tension on the
-    `spring` reference physics (noise off), best grid score kept (ties: the earlier permutation,
-    the contour's own order first). Every backend and method then cuts in this order, so that
-    backends are compared on the same task.
-    """
-    from .physics.spring import SpringBackend
-
-    key = (contour.id, contour.closed, contour.points.tobytes(), config.replace(noise_sigma=0.0), task_config)
-    if key in _ORDER_CACHE:
-        return _ORDER_CACHE[key]
-    reference = config.replace(noise_sigma=0.0)
-    backend = SpringBackend(reference)
-    task = CuttingTask(contour, reference, task_config)
-    best_order, best_score = None, -np.inf
-    for order in segment_orders(task.n_segments):
-        task._order = order
-        score = Episode(task, backend, track_cut_path=False).run(None, seed=0).score
-        if score > best_score:
-            best_order, best_score = order, score
-    _ORDER_CACHE[key] = best_order
-    return best_order

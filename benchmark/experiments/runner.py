@@ -20,13 +20,15 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .config import SheetConfig
-from .contours import Contour
-from .errors import BenchmarkError, SimulationUnstable
-from .io import write_json_atomic
-from .physics import make_backend
-from .task import CuttingTask, Episode, TaskConfig
-from .video import MediaOptions, episode_name
+from baselines.registry import make_policy
+from benchmark.core.atomic_io import write_json_atomic
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import Contour
+from benchmark.core.errors import BenchmarkError, SimulationUnstable
+from benchmark.media.observers import MediaOptions, episode_name
+from benchmark.physics import make_backend
+from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
+from benchmark.tasks.segment_order import ordered_task
 
 
 @dataclass(frozen=True)
@@ -73,18 +75,16 @@ def _episode_row(spec: UnitSpec, episode: int, seed: int) -> dict:
 
 def run_unit(spec: UnitSpec) -> dict:
     """Prepare the method on the contour and run its episodes; never raises for a physics failure."""
-    from baselines.registry import make_policy
-
     start = time.perf_counter()
     # The policy is prepared on the nominal sheet and tested on ``spec.sheet`` (robustness studies);
     # both cut the nominal task's segment order.
     train_sheet = spec.train_sheet or spec.sheet
     train_backend = make_backend(spec.backend, train_sheet)
-    train_task = CuttingTask(spec.contour, train_sheet, spec.task, seed=spec.seed)
+    train_task = ordered_task(spec.contour, train_sheet, spec.task, seed=spec.seed)
     same = train_sheet == spec.sheet
     backend = train_backend if same else make_backend(spec.backend, spec.sheet)
     task = train_task if same else CuttingTask(spec.contour, spec.sheet, spec.task, seed=spec.seed,
-                                               order=train_task.choose_order())
+                                               order=train_task.order)
     policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
         else make_policy(spec.method)
     if hasattr(policy, "run_dir") and spec.run_dir:

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import write_bytes_atomic, write_text_atomic
-from .metrics import improvement
+from benchmark.core.atomic_io import write_figure_atomic, write_text_atomic
+from benchmark.core.metrics import improvement
 
 SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "failed", "score_mean", "score_std",
                    "symdiff_mean", "symdiff_std", "improvement", "improvement_symdiff"]
@@ -57,11 +57,13 @@ def summarise(rows: list[dict], shapes: list[int], methods: list[str]) -> list[d
     return [e for e in summary if e["method"] in methods]
 
 
-def _pct(value: float) -> str:
+def pct(value: float) -> str:
+    """A ratio as a signed percentage with one decimal, "n/a" when undefined."""
     return "n/a" if value is None or not math.isfinite(value) else f"{100 * value:+.1f}"
 
 
-def _pm(mean: float, std: float, digits: int = 1) -> str:
+def pm(mean: float, std: float, digits: int = 1) -> str:
+    """"mean ± std", "n/a" when the mean is undefined."""
     return "n/a" if not math.isfinite(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
@@ -92,22 +94,22 @@ def table_markdown(summary: list[dict], methods: list[str], title: str, command:
             if base is None:
                 cell = "n/a"
             elif metric == "improvement":
-                cell = _pm(base["score_mean"], base["score_std"])
+                cell = pm(base["score_mean"], base["score_std"])
             else:
-                cell = _pm(base["symdiff_mean"], base["symdiff_std"], 0)
+                cell = pm(base["symdiff_mean"], base["symdiff_std"], 0)
             cells = [str(shape), name, cell]
             for m in others:
                 entry = get.get((shape, m))
                 value = entry.get(metric, float("nan")) if entry else float("nan")
                 columns[m].append(value)
                 failed = f" ({entry['failed']} failed)" if entry and entry["failed"] else ""
-                cells.append(_pct(value) + failed)
+                cells.append(pct(value) + failed)
             lines.append("| " + " | ".join(cells) + " |")
         for stat, fn in (("mean", np.nanmean), ("std", np.nanstd)):
             cells = [stat, "", ""]
             for m in others:
                 vals = np.asarray(columns[m], dtype=float)
-                cells.append(_pct(float(fn(vals))) if np.isfinite(vals).any() else "n/a")
+                cells.append(pct(float(fn(vals))) if np.isfinite(vals).any() else "n/a")
             lines.append("| " + " | ".join(cells) + " |")
         if others:
             wins = {m: int(np.sum(np.asarray(columns[m], dtype=float) > 0)) for m in others}
@@ -142,12 +144,7 @@ def plot_improvements(summary: list[dict], methods: list[str], path: Path, title
     axes[1].set_xticks(np.arange(len(shapes)), [str(s) for s in shapes])
     axes[1].set_xlabel("shape")
     fig.tight_layout()
-    import io
-
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
-    plt.close(fig)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_figure_atomic(path, fig, dpi=110)
 
 
 def write_table(path: Path, text: str) -> None:

@@ -22,8 +22,9 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from ..errors import InvalidInput, unknown_choice
-from ..task import CuttingTask
+from benchmark.core.errors import InvalidInput, unknown_choice
+from benchmark.tasks.episode import CuttingTask
+
 from .physics import Physics
 
 ACTIONS = ("discrete", "continuous")
@@ -46,11 +47,11 @@ class CuttingSuiteTask(control.Task):
     """Cut one contour with a single pinch point held by a learning (or scripted) tensioning arm.
 
     Args:
-        task: the :class:`benchmark.task.CuttingTask` (trajectory, order, fiducials).
+        task: the :class:`benchmark.tasks.episode.CuttingTask` (trajectory, order, fiducials).
         pinch_point: (x, y) sim units where the arm pinches at the start, or None (no tension).
         action: "discrete" or "continuous".
         random: int seed (or a ``np.random.RandomState``) of the per-episode backend seeds.
-        media: optional :class:`benchmark.video.MediaOptions`: each episode is recorded and/or filmed.
+        media: optional :class:`benchmark.media.observers.MediaOptions`: each episode is recorded and/or filmed.
     """
 
     def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0, media=None):

@@ -1,7 +1,7 @@
 """A gymnasium adapter over a suite environment (what stable-baselines3 trains on).
 
 The observation is the seed paper's RL state scaled to O(1), exactly
-:meth:`benchmark.task.Observation.vector` (see :func:`state_vector`), so a
+:meth:`benchmark.tasks.episode.Observation.vector` (see :func:`state_vector`), so a
 policy trained here acts unchanged on the study's episodes: (40,) float32 =
 [t / T, 12 x 3 fiducial displacements / 20, pinch displacement / 50]. The
 action space is ``Discrete(7)`` (none, +x, -x, +y, -y, +z, -z) or
@@ -10,7 +10,7 @@ termination are the suite task's: 0 until the cut ends, then the score.
 
 Example::
 
-    from benchmark.gym import CuttingEnv
+    from benchmark.envs.gym_adapter import CuttingEnv
     env = CuttingEnv.load("cut_11_diagonal", backend="spring")
     obs, info = env.reset(seed=0)
 """
@@ -23,8 +23,9 @@ import gymnasium
 import numpy as np
 from dm_control.rl import control
 
+from benchmark.tasks.episode import Observation
+
 from . import suite
-from .task import Observation
 
 SPACING = 20.0  # sim units: fiducial displacements are divided by this (Observation.vector's default)
 MAX_DISPLACEMENT = 50.0  # sim units: the pinch displacement is divided by this (Observation.vector's default)
@@ -71,7 +72,7 @@ class CuttingEnv(gymnasium.Env):
     @classmethod
     def load(cls, task_name: str, backend: str = "spring", task_kwargs: dict | None = None,
              environment_kwargs: dict | None = None) -> CuttingEnv:
-        """:func:`benchmark.suite.load`, wrapped."""
+        """:func:`benchmark.envs.suite.load`, wrapped."""
         return cls(suite.load(task_name, backend, task_kwargs, environment_kwargs))
 
     def _state(self) -> np.ndarray:

@@ -3,10 +3,16 @@
 The scissors are a scripted actuator: one control step moves the pinch by the
 pending control (dx, dy, dz) in sim units and then lets the scissors cut the
 step's ``points_per_step`` trajectory points, one backend update each. That
-is exactly :meth:`benchmark.task.Episode.step`, which this class delegates to,
+is exactly :meth:`benchmark.tasks.episode.Episode.step`, which this class delegates to,
 so the suite and the study share one set of episode rules.
 
 Named accessors return fresh arrays in the sheet frame (sim units).
+
+Divergence follows dm_control's convention: a backend's ``SimulationUnstable``
+is kept by :meth:`Physics.step` and raised by :meth:`Physics.check_divergence`
+as a :class:`PhysicsError`, which is both dm_control's ``PhysicsError`` (so
+agent loops written for dm_control handle it) and the suite's
+``SimulationUnstable`` (so the study runner records the episode as failed).
 """
 
 from __future__ import annotations
@@ -14,28 +20,43 @@ from __future__ import annotations
 import numpy as np
 from dm_control.rl import control
 
-from ..task import Episode, Observation
+from benchmark.core.errors import SimulationUnstable
+from benchmark.tasks.episode import Episode, Observation
+
+
+class PhysicsError(control.PhysicsError, SimulationUnstable):
+    """The sheet diverged inside a suite environment (non-finite or exploding state)."""
 
 
 class Physics(control.Physics):
-    """dm-control physics over a :class:`benchmark.task.Episode` (spring or mujoco backend)."""
+    """dm-control physics over a :class:`benchmark.tasks.episode.Episode` (spring or mujoco backend)."""
 
     def __init__(self, episode: Episode):
         self._episode = episode
         self._control = np.zeros(3)
         self._observation: Observation | None = None
+        self._diverged: SimulationUnstable | None = None
         counts = np.array([len(s.points) for s in episode.steps])
         self._points_done = np.concatenate([[0], np.cumsum(counts)])  # (n_steps + 1,) points cut after t steps
 
     # -- dm-control Physics API ---------------------------------------------------------
     def step(self, n_sub_steps: int = 1) -> None:
         """Apply the pending pinch control, then cut ``n_sub_steps`` policy steps (fewer if the cut ends)."""
-        for _ in range(n_sub_steps):
+        try:
+            for _ in range(n_sub_steps):
+                if self._episode.done:
+                    break
+                self._observation = self._episode.step(self._control)
             if self._episode.done:
-                break
-            self._observation = self._episode.step(self._control)
-        if self._episode.done:
-            self._observation = self._episode.observe()  # the final sheet, time index = 1
+                self._observation = self._episode.observe()  # the final sheet, time index = 1
+        except SimulationUnstable as err:
+            self._diverged = err
+        self.check_divergence()
+
+    def check_divergence(self) -> None:
+        """Raise :class:`PhysicsError` when the last step or reset left the sheet divergent."""
+        if self._diverged is not None:
+            raise PhysicsError(str(self._diverged)) from self._diverged
 
     def time(self) -> float:
         """Simulated seconds since the backend's reset (settle included)."""
@@ -53,6 +74,7 @@ class Physics(control.Physics):
         """Clear the pending control; the sheet itself is reset by :meth:`start_episode` (the pinch is state)."""
         self._control = np.zeros(3)
         self._observation = None
+        self._diverged = None
 
     def after_reset(self) -> None:
         if self._observation is None:
@@ -61,7 +83,11 @@ class Physics(control.Physics):
     def start_episode(self, seed: int | None, pinch_point) -> None:
         """Reset and settle the sheet, then pinch at ``pinch_point`` (x, y) sim units (None: no pinch)."""
         provider = None if pinch_point is None else (lambda _segment: pinch_point)
-        self._observation = self._episode.reset(seed, pinch_point=provider)
+        try:
+            self._observation = self._episode.reset(seed, pinch_point=provider)
+        except SimulationUnstable as err:
+            self._diverged = err
+        self.check_divergence()
 
     # -- named accessors ----------------------------------------------------------------
     @property
@@ -70,7 +96,7 @@ class Physics(control.Physics):
 
     @property
     def observation(self) -> Observation:
-        """The episode's latest :class:`benchmark.task.Observation` (the final one once done)."""
+        """The episode's latest :class:`benchmark.tasks.episode.Observation` (the final one once done)."""
         return self._observation
 
     def done(self) -> bool:

@@ -1,7 +1,7 @@
 """Rerun recordings of episodes: one ``.rrd`` file per episode, on a ``step`` timeline.
 
 An :class:`EpisodeRecorder` is an episode observer (``recorder(episode, phase)``
-with phase "reset", "step" or "end"; see :meth:`benchmark.task.Episode.run`).
+with phase "reset", "step" or "end"; see :meth:`benchmark.tasks.episode.Episode.run`).
 Each recorder owns its episode's data and writes its own file (under a
 temporary name, renamed when complete), so episodes and worker processes
 never share a stream. Rerun is imported when a recorder is created, never by
@@ -35,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidInput
+from benchmark.core.errors import InvalidInput
+
 from .snapshot import CONTOUR_RGB, GAUZE_RGB, PINCH_RGB, SCISSORS_RGB, Snapshot, snapshot
 
 APPLICATION_ID = "gauze-tensioning-benchmark"

@@ -9,6 +9,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from .errors import InvalidInput
+
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     """Write ``data`` to a temporary file beside ``path``, fsync it, then rename it over ``path``."""
@@ -52,8 +54,6 @@ def write_csv_atomic(path: str | Path, rows: list[dict], columns: list[str]) -> 
 
 def check_writable_dir(path: str | Path) -> Path:
     """Create ``path`` if needed and prove it is writable, else raise InvalidInput."""
-    from .errors import InvalidInput
-
     path = Path(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -72,3 +72,15 @@ def _jsonable(value):
     if isinstance(value, Path):
         return str(value)
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def write_figure_atomic(path: str | Path, figure, dpi: int = 100) -> None:
+    """Save a matplotlib ``figure`` as PNG to ``path`` atomically, then close it."""
+    import io as _io
+
+    import matplotlib.pyplot as plt
+
+    buffer = _io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=dpi)
+    plt.close(figure)
+    write_bytes_atomic(path, buffer.getvalue())

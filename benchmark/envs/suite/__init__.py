@@ -2,7 +2,7 @@
 
 Example::
 
-    from benchmark import suite
+    from benchmark.envs import suite
     env = suite.load("cut_1_circle", backend="spring", task_kwargs={"random": 0, "action": "discrete"})
     timestep = env.reset()
     while not timestep.last():
@@ -21,17 +21,20 @@ import collections
 import numpy as np
 from dm_control.rl import control
 
-from ..config import SheetConfig
-from ..contours import BUILTIN_CONTOURS, Contour
-from ..errors import InvalidInput, unknown_choice
-from ..physics import check_backend, make_backend
-from ..physics.base import Backend, check_on_sheet
-from ..task import CuttingTask, Episode, TaskConfig
-from ..trajectory import build_trajectory
-from .cutting import ACTIONS, DISCRETE_MOVES, DISCRETE_NAMES, CuttingSuiteTask
-from .physics import Physics
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import BUILTIN_CONTOURS, Contour
+from benchmark.core.errors import InvalidInput, unknown_choice
+from benchmark.core.trajectory import build_trajectory
+from benchmark.physics import check_backend, make_backend
+from benchmark.physics.base import Backend, check_on_sheet
+from benchmark.tasks.candidates import sample_candidates
+from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
+from benchmark.tasks.segment_order import ordered_task
 
-DEFAULT_CANDIDATES = 30  # the default pinch point is the first of the study's 30 candidates (as fixed and drl draw them)
+from .cutting import ACTIONS, DISCRETE_MOVES, DISCRETE_NAMES, CuttingSuiteTask
+from .physics import Physics, PhysicsError
+
+DEFAULT_CANDIDATES = 30  # the default pinch point: the first of the 30 study candidates (as fixed and drl draw them)
 TASK_KWARGS = ("random", "action", "pinch_point", "sheet", "task_config", "track_cut_path", "media")
 ENVIRONMENT_KWARGS = ("time_limit", "control_timestep", "n_sub_steps", "flat_observation", "legacy_step")
 
@@ -60,8 +63,6 @@ del _by_tag, _name, _contour, _tag
 
 def default_pinch_point(task: CuttingTask, seed: int) -> tuple[float, float]:
     """The first candidate pinch point of ``sample_candidates`` for this task and seed (sim units)."""
-    from baselines.candidates import sample_candidates
-
     rng = np.random.default_rng([seed, task.contour.id])
     points = sample_candidates(task.config, task.trajectory.dense, DEFAULT_CANDIDATES, rng)
     if not len(points):
@@ -75,7 +76,7 @@ def make_environment(task: CuttingTask, backend: Backend, pinch_point="default",
 
     ``pinch_point``: (x, y) sim units, None (no tension) or "default" (:func:`default_pinch_point`).
     ``track_cut_path`` maps the scissors to the material each update (only needed for symdiff).
-    ``media``: a :class:`benchmark.video.MediaOptions`; every episode is then recorded (.rrd) and/or
+    ``media``: a :class:`benchmark.media.observers.MediaOptions`; every episode is then recorded (.rrd) and/or
     filmed (.mp4) under its folders, like ``benchmark.run --record/--video``.
     """
     for key in environment_kwargs:
@@ -102,7 +103,7 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
         task_kwargs: ``random`` (int seed: fiducials, default pinch point, episode seeds; default 0),
             ``action`` ("discrete" | "continuous"), ``pinch_point`` ((x, y), None or "default"),
             ``sheet`` (SheetConfig), ``task_config`` (TaskConfig), ``track_cut_path`` (bool),
-            ``media`` (:class:`benchmark.video.MediaOptions`: record and/or film every episode).
+            ``media`` (:class:`benchmark.media.observers.MediaOptions`: record and/or film every episode).
         environment_kwargs: passed to ``dm_control.rl.control.Environment`` (e.g. ``flat_observation``).
 
     Raises:
@@ -122,11 +123,11 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
     if not isinstance(random, (int, np.integer)) or isinstance(random, bool):
         raise InvalidInput(f"invalid random {random!r}; valid: an integer seed")
     sheet = kwargs.get("sheet") or SheetConfig()
-    cutting = CuttingTask(_CONTOURS[task_name], sheet, kwargs.get("task_config"), seed=int(random))
+    cutting = ordered_task(_CONTOURS[task_name], sheet, kwargs.get("task_config"), seed=int(random))
     return make_environment(cutting, make_backend(backend, sheet), pinch_point=kwargs.get("pinch_point", "default"),
                             action=action, random=int(random), track_cut_path=bool(kwargs.get("track_cut_path", False)),
                             media=kwargs.get("media"), **(environment_kwargs or {}))
 
 
 __all__ = ["ACTIONS", "ALL_TASKS", "DISCRETE_MOVES", "DISCRETE_NAMES", "TASKS_BY_TAG", "CuttingSuiteTask",
-           "Physics", "default_pinch_point", "load", "make_environment", "task_name_of"]
+           "Physics", "PhysicsError", "default_pinch_point", "load", "make_environment", "task_name_of"]

@@ -4,7 +4,7 @@ Two metrics:
 
 * :func:`grid_score` -- the 2017 study's "symmetric difference", counted on the
   rows x cols index grid (cell [i, j] = vertex of row i, col j), exactly as
-  ``REFERENCE_SIMULATOR.md`` ("Score") states. Reported as ``-score``: 0 is a
+  docs/metrics.md states. Reported as ``-score``: 0 is a
   perfect cut, lower is worse. It depends on the mesh resolution.
 * :func:`symdiff_area` -- the area (sim units^2) of the geometric symmetric
   difference between the region the contour cuts out of the rest sheet and the

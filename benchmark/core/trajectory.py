@@ -1,6 +1,6 @@
 """Cutting trajectories: resampling, x-extrema segments, notch points, segment orders.
 
-Rules of the 2017 simulator (REFERENCE_SIMULATOR.md, "Scissors and cutting"):
+Rules of the 2017 simulator (docs/episode.md):
 the contour's n points are linearly resampled to 10 n points, halved until at
 most 150 remain, and split at the local minima and maxima of x into segments
 that a right-hand arm cuts towards +x. All geometry is in the sheet frame, sim
@@ -21,7 +21,6 @@ from .errors import InvalidInput
 if TYPE_CHECKING:
     from .contours import Contour
 
-LOOP_TOL = 10.0  # sim units: a contour is a loop when its end points are closer than this
 PER_POINT = 10  # dense samples per contour point
 MAX_POINTS = 150  # bound on the scissors path after halving
 
@@ -70,12 +69,6 @@ def halve(points, max_points: int = MAX_POINTS) -> np.ndarray:
         kept[-1] = pts[-1]
         pts = kept
     return pts
-
-
-def is_loop(points, tol: float = LOOP_TOL) -> bool:
-    """The 2017 rule: a contour is a loop when its first and last points are < tol apart."""
-    pts = np.asarray(points, dtype=np.float64)
-    return bool(np.hypot(*(pts[0] - pts[-1])) < tol)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,10 +1,10 @@
 """What a frame of an episode shows: a :class:`Snapshot` of the sheet, the cut, the scissors and the pinch.
 
-:func:`snapshot` reads a running :class:`~benchmark.task.Episode` into numpy
+:func:`snapshot` reads a running :class:`~benchmark.tasks.episode.Episode` into numpy
 arrays (no MuJoCo, no Rerun): the sheet's alive triangles, the cut vertices,
 the contour as marked on the deformed gauze, the scissors and their path, the
 pinch and its displacement, the fiducials, the rest-frame cut path. Recordings
-(:mod:`benchmark.recording`) and videos (:mod:`benchmark.video`) both draw
+(:mod:`benchmark.media.recording`) and videos (:mod:`benchmark.media`) both draw
 snapshots, so they show the same things. Sheet frame, sim units, z up.
 """
 
@@ -14,9 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import SheetConfig
-from .geometry import mesh_triangles
-from .task import world_points
+from benchmark.core.config import SheetConfig
+from benchmark.core.geometry import mesh_triangles, world_points
 
 GAUZE_RGB = (0.93, 0.92, 0.86)  # the flex colour of models/gauze/gauze.xml
 CONTOUR_RGB = (0.1, 0.3, 0.95)
@@ -33,7 +32,7 @@ class Snapshot:
         step, n_steps: the step just taken (0-based) and the episode's number of steps.
         positions: (N, 3) vertex positions.
         normals: (N, 3) unit vertex normals of the drawn triangles.
-        faces_alive: (T,) bool over :func:`~benchmark.geometry.mesh_triangles`: the triangle's three
+        faces_alive: (T,) bool over :func:`~benchmark.core.geometry.mesh_triangles`: the triangle's three
             vertices are alive (it is drawn).
         cut: (N,) bool, vertices cut by the scissors.
         contour: (K, 3) the contour as marked on the deformed gauze (closed loops repeat the first point).
@@ -76,7 +75,7 @@ class Snapshot:
 
 
 def faces_alive(rows: int, cols: int, alive: np.ndarray) -> np.ndarray:
-    """(T,) bool: the triangles of :func:`~benchmark.geometry.mesh_triangles` whose three vertices are alive."""
+    """(T,) bool: the triangles of :func:`~benchmark.core.geometry.mesh_triangles` whose three vertices are alive."""
     return alive[mesh_triangles(rows, cols)].all(axis=1)
 
 
@@ -115,7 +114,7 @@ def _contour_rest(episode) -> np.ndarray:
 
 
 def snapshot(episode, state=None, previous: Snapshot | None = None) -> Snapshot:
-    """Read a running :class:`~benchmark.task.Episode` (after reset, or after a step) into a Snapshot.
+    """Read a running :class:`~benchmark.tasks.episode.Episode` (after reset, or after a step) into a Snapshot.
 
     ``previous`` (the snapshot of an earlier step of the same episode) saves recomputing the
     scissors path already known.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from benchmark.config import SheetConfig
+from benchmark.core.config import SheetConfig
 
 
 def band_width(config: SheetConfig) -> float:

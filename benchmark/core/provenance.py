@@ -1,0 +1,57 @@
+"""Provenance of a result: the command line, the git commit of the code and the package versions.
+
+Every results folder's ``config.json`` and every trained policy's ``config.json``
+records these, so that a number can be traced to the code and settings that made it.
+"""
+
+from __future__ import annotations
+
+import platform
+import shlex
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+PACKAGES = ("numpy", "numba", "scipy", "shapely", "mujoco", "dm_control", "gymnasium", "torch",
+            "stable_baselines3", "sb3_contrib", "rerun-sdk", "gauze-tensioning-benchmark")
+
+
+def package_version(package: str) -> str | None:
+    """The installed version of ``package``, or None when it is not installed."""
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def versions(packages=PACKAGES) -> dict[str, str | None]:
+    """Python's version and each package's (None: not installed)."""
+    return {"python": platform.python_version(), **{name: package_version(name) for name in packages}}
+
+
+def git_commit() -> str | None:
+    """HEAD of the checkout holding this code, with ``-dirty`` when the tree has changes; None outside git."""
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False,
+                              cwd=here)
+        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True, timeout=5,
+                               check=False, cwd=here).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("-dirty" if dirty else "") if head.returncode == 0 else None
+
+
+def command_line(prog: str | None = None, argv: list[str] | None = None) -> str:
+    """The command as typed: ``prog`` (e.g. ``python -m benchmark.run``) and its arguments.
+
+    Without ``prog``, this process's own ``sys.argv``, with a main module's path shown as ``-m``.
+    """
+    if prog is not None:
+        return f"{prog} {shlex.join(sys.argv[1:] if argv is None else argv)}".rstrip()
+    args = list(sys.argv)
+    if args and args[0].endswith((".py",)) and "benchmark" in Path(args[0]).parts:
+        module = ".".join(Path(args[0]).with_suffix("").parts[-2:])
+        args[0:1] = ["-m", module]
+    return shlex.join(["python", *args])

@@ -1,0 +1,1 @@
+"""Environments over the task layer: the dm_control suite (``suite``) and the gymnasium adapter."""

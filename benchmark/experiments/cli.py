@@ -1,0 +1,120 @@
+"""The preamble shared by the command lines: sheet, study and media arguments, and one-line user errors.
+
+``benchmark.run``, ``benchmark.study`` and ``benchmark.compare`` take the same
+study arguments (:func:`add_study_args`) and resolve them the same way
+(:func:`resolve_study_args`): methods with no-tension first, contours from the
+built-ins or a file, shape ids, counts checked. A user error anywhere becomes
+one line on stderr and exit status 2 (:func:`exit_on_user_error`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+from dataclasses import dataclass
+
+from baselines.registry import METHODS, parse_methods
+from benchmark.core.config import CLIP_RULES, SheetConfig
+from benchmark.core.contour_files import load_contours
+from benchmark.core.contours import BUILTIN_CONTOURS, Contour, parse_shapes
+from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.media.observers import MediaOptions
+from benchmark.media.render import CAMERAS, check_size
+from benchmark.media.video_writer import DEFAULT_FPS, DEFAULT_SIZE
+
+
+def add_sheet_args(parser: argparse.ArgumentParser) -> None:
+    """Mesh and physics options shared by every CLI (defaults = the 2017 simulator)."""
+    defaults = SheetConfig()
+    group = parser.add_argument_group("sheet")
+    group.add_argument("--rows", type=int, default=defaults.rows, help="mesh rows (default 25)")
+    group.add_argument("--cols", type=int, default=defaults.cols, help="mesh columns (default 25)")
+    group.add_argument("--noise", type=float, default=defaults.noise_sigma, help="process noise sigma, sim units")
+    group.add_argument("--gravity", type=float, default=defaults.gravity, help="gravity, sim units/s^2 (default -2500)")
+    group.add_argument("--clip", default=defaults.clip, help=f"clip rule: {', '.join(CLIP_RULES)}")
+
+
+def sheet_config_from_args(args: argparse.Namespace) -> SheetConfig:
+    return SheetConfig(rows=args.rows, cols=args.cols, noise_sigma=args.noise, gravity=args.gravity, clip=args.clip)
+
+
+def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--shapes", shapes: str = "1-17",
+                   episodes: int | None = None, workers: int = 1, shapes_help: str | None = None) -> None:
+    """The study arguments of run, study and compare: shapes, methods, episodes, seed, candidates,
+    contour file, workers, progress."""
+    parser.add_argument(shapes_flag, dest="shapes", default=shapes,
+                        help=shapes_help or "contour ids, e.g. 1-17 or 1,4,11-13")
+    parser.add_argument("--methods", default="no-tension,fixed,analytic", help=f"comma list of {', '.join(METHODS)}")
+    parser.add_argument("--episodes", type=int, default=episodes, help="test episodes per shape and method")
+    parser.add_argument("--seed", type=int, default=0, help="base seed: episode e uses seed + e")
+    parser.add_argument("--candidates", type=int, default=30, help="candidate pinch points of fixed/analytic/drl")
+    parser.add_argument("--contours", default=None, help="contour JSON file (project schema or 2017 design grid)")
+    parser.add_argument("--workers", type=int, default=workers, 
+                        help=f"processes to spread units over (default {workers})")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+@dataclass(frozen=True)
+class StudyArgs:
+    """The resolved study arguments: ``methods`` with no-tension first, the contours and the chosen ids."""
+
+    methods: list[str]
+    contours: dict[int, Contour]
+    shapes: list[int]
+
+    def method_kwargs(self, method: str, candidates: int) -> dict:
+        """The keyword arguments of a method's policy in a study unit."""
+        return {} if method == "no-tension" else {"n_candidates": candidates}
+
+
+def check_at_least(name: str, value: int, low: int) -> int:
+    if value < low:
+        raise InvalidInput(f"invalid {name} {value}; valid choices: integers >= {low}")
+    return value
+
+
+def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
+    """Validate the study arguments (InvalidInput before anything is written)."""
+    methods = parse_methods(args.methods)
+    if "no-tension" not in methods:
+        methods = ["no-tension"] + methods  # improvements need the baseline
+    contours = load_contours(args.contours) if args.contours else BUILTIN_CONTOURS
+    shapes = parse_shapes(args.shapes, contours)
+    for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates)):
+        check_at_least(name, value, 1)
+    return StudyArgs(methods, contours, shapes)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480); InvalidInput otherwise."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InvalidInput(f"invalid --size {text!r}; valid: WIDTHxHEIGHT, e.g. 640x480") from None
+    return check_size(width, height)
+
+
+def add_media_args(parser: argparse.ArgumentParser) -> None:
+    """--record, --video, --camera, --size, --fps (benchmark.run)."""
+    group = parser.add_argument_group("recording and video")
+    group.add_argument("--record", metavar="DIR", default=None, help="write a Rerun .rrd per episode into DIR")
+    group.add_argument("--video", metavar="DIR", default=None, help="write an MP4 per episode into DIR")
+    group.add_argument("--camera", default="top", help=f"video camera: {', '.join(CAMERAS)}")
+    group.add_argument("--size", default="x".join(map(str, DEFAULT_SIZE)), help="video size WIDTHxHEIGHT")
+    group.add_argument("--fps", type=int, default=DEFAULT_FPS, help="video frames (policy steps) per second")
+
+
+def media_from_args(args: argparse.Namespace) -> MediaOptions:
+    """Validated MediaOptions of parsed arguments (InvalidInput on a bad value)."""
+    return MediaOptions(args.record, args.video, args.camera, parse_size(args.size), args.fps).validate()
+
+
+@contextlib.contextmanager
+def exit_on_user_error():
+    """Turn a BenchmarkError into one line on stderr and exit status 2."""
+    try:
+        yield
+    except BenchmarkError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -1,0 +1,136 @@
+"""The `spring` and `mujoco` backends held against each other.
+
+Both backends run the same contours and methods (the segment order is the
+reference one, so both cut the same task). :func:`compare_markdown` puts, per
+shape, each backend's no-tension score and each method's improvement side by
+side with the disagreements flagged; :func:`rank_agreement` gives Kendall's tau
+per shape and Spearman's rho over every (shape, method) improvement;
+:func:`static_check` pulls the same pinch on both settled sheets and gives the
+RMS difference of the displacement fields next to each backend's own RMS
+displacement. The command line over it is ``python -m benchmark.compare``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from benchmark.core.atomic_io import check_writable_dir, write_csv_atomic, write_text_atomic
+from benchmark.core.config import SheetConfig
+from benchmark.physics import make_backend
+from benchmark.tasks.episode import TaskConfig
+
+from . import report
+from .cli import StudyArgs
+from .runner import run_units
+from .table1 import build_units
+
+BACKEND_PAIR = ("spring", "mujoco")
+PULLS = {"+y": (0.0, 1.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+z": (0.0, 0.0, 1.0)}  # unit directions
+
+
+def deformation_field(backend_name: str, config: SheetConfig, point: tuple[float, float], direction,
+                      distance: float = 30.0, hold_updates: int = 60) -> np.ndarray:
+    """Displacement (N, 3) of every vertex from the settled sheet after pulling the pinch by
+    ``distance`` units along ``direction`` (one unit per update) and holding it."""
+    backend = make_backend(backend_name, config)
+    backend.reset(0)
+    backend.settle()
+    settled = backend.state().positions
+    backend.pinch(*point)
+    step = np.asarray(direction, dtype=float)
+    for _ in range(int(distance)):
+        backend.move_pinch(*step)
+        backend.update()
+    for _ in range(hold_updates):
+        backend.update()
+    return backend.state().positions - settled
+
+
+def static_check(config: SheetConfig, point=(290.0, 350.0), backends=BACKEND_PAIR) -> list[dict]:
+    """RMS difference of the displacement fields of ``backends`` under each pull, sim units."""
+    rows = []
+    for label, direction in PULLS.items():
+        fields = [deformation_field(b, config, point, direction) for b in backends]
+        diff = fields[0] - fields[1]
+        rows.append({"pull": label, "point": f"({point[0]:g}, {point[1]:g})",
+                     "rms_diff": float(np.sqrt((diff**2).sum(axis=1).mean())),
+                     **{f"rms_{b}": float(np.sqrt((f**2).sum(axis=1).mean())) for b, f in zip(backends, fields)}})
+    return rows
+
+
+def rank_agreement(summaries: dict[str, list[dict]], shapes: list[int], methods: list[str]) -> tuple[dict, float]:
+    """Kendall's tau of the methods' mean scores per shape, Spearman's rho over all improvements."""
+    get = {b: {(e["shape"], e["method"]): e for e in s} for b, s in summaries.items()}
+    a, b = BACKEND_PAIR
+    taus = {}
+    for shape in shapes:
+        xs = [get[a][(shape, m)]["score_mean"] for m in methods]
+        ys = [get[b][(shape, m)]["score_mean"] for m in methods]
+        taus[shape] = float(stats.kendalltau(xs, ys).statistic) if len(methods) > 1 else float("nan")
+    others = [m for m in methods if m != "no-tension"]
+    xs = [get[a][(s, m)].get("improvement", np.nan) for s in shapes for m in others]
+    ys = [get[b][(s, m)].get("improvement", np.nan) for s in shapes for m in others]
+    ok = np.isfinite(xs) & np.isfinite(ys)
+    rho = float(stats.spearmanr(np.asarray(xs)[ok], np.asarray(ys)[ok]).statistic) if ok.sum() > 2 else float("nan")
+    return taus, rho
+
+
+def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command) -> str:
+    a, b = BACKEND_PAIR
+    get = {k: {(e["shape"], e["method"]): e for e in s} for k, s in summaries.items()}
+    others = [m for m in methods if m != "no-tension"]
+    lines = [f"# Backend comparison: `{a}` vs `{b}`", "", f"Produced by: `{command}`", "",
+             ("Scores are the 2017 grid score (-score, 0 perfect); improvements in % over no-tension. "
+              "**disagree** marks a shape where the backends order the methods differently (Kendall tau < 1) "
+              "or where one backend's improvement has the other sign."), "",
+             "| shape | " + " | ".join(f"no-tension {k}" for k in BACKEND_PAIR) + " | "
+             + " | ".join(f"{m} {k}" for m in others for k in BACKEND_PAIR) + " | tau | |",
+             "|" + "---|" * (3 + 2 * len(others) + 2)]
+    disagreements = []
+    for shape in shapes:
+        cells = [str(shape)] + [report.pm(get[k][(shape, "no-tension")]["score_mean"],
+                                           get[k][(shape, "no-tension")]["score_std"]) for k in BACKEND_PAIR]
+        flip = False
+        for m in others:
+            va, vb = (get[k][(shape, m)].get("improvement", np.nan) for k in BACKEND_PAIR)
+            flip |= bool(np.isfinite(va) and np.isfinite(vb) and np.sign(va) != np.sign(vb))
+            cells += [report.pct(va), report.pct(vb)]
+        tau = taus[shape]
+        disagree = flip or (np.isfinite(tau) and tau < 1 - 1e-9)
+        disagreements += [shape] if disagree else []
+        cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a", "**disagree**" if disagree else ""]
+        lines.append("| " + " | ".join(cells) + " |")
+    finite = [t for t in taus.values() if np.isfinite(t)]
+    mean_tau = float(np.mean(finite)) if finite else float("nan")
+    lines += ["", (f"Rank agreement: mean Kendall tau over shapes {mean_tau:+.2f}; "
+                   f"Spearman rho over all (shape, method) improvements {rho:+.2f}."), "",
+              (f"The backends disagree on {len(disagreements)} of {len(shapes)} shapes"
+               + (f" ({', '.join(map(str, disagreements))})." if disagreements else ".")), "",
+              "## Static deformation check", "",
+              "Same pinch, pulled 30 units (one per update) and held 60 updates, on both settled sheets.", "",
+              "| pull | pinch | RMS difference | " + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
+              "|---|---|---|---|---|"]
+    for row in deformation:
+        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | "
+                     + " | ".join(f"{row[f'rms_{k}']:.2f}" for k in BACKEND_PAIR) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: int, sheet: SheetConfig, out: Path,
+                   runs: Path, workers: int, progress: bool, command: str) -> str:
+    """Run the units of both backends (under ``runs/<backend>``), write compare.md/.csv into ``out``."""
+    summaries = {}
+    for backend in BACKEND_PAIR:
+        backend_out = check_writable_dir(runs / backend)
+        specs = build_units(backend, study, episodes, seed, sheet, TaskConfig(), candidates, backend_out)
+        units = run_units(specs, backend_out, workers=workers, progress=progress)
+        summaries[backend] = report.summarise([r for u in units for r in u["rows"]], study.shapes, study.methods)
+    taus, rho = rank_agreement(summaries, study.shapes, study.methods)
+    deformation = static_check(sheet)
+    text = compare_markdown(summaries, study.shapes, study.methods, taus, rho, deformation, command)
+    write_csv_atomic(out / "compare.csv", [e for s in summaries.values() for e in s], report.SUMMARY_COLUMNS)
+    write_text_atomic(out / "compare.md", text)
+    return text

@@ -1,0 +1,114 @@
+"""Robustness studies: the methods prepared on the nominal sheet and tested along one axis.
+
+For noise and gravity the methods are prepared (fixed: pinch point chosen; DRL:
+trained) on the nominal sheet and tested on the perturbed one, as in the seed
+paper; for resolution they are prepared on each mesh. :func:`run_study` runs
+the units and writes ``results.csv``, ``summary.csv``, ``table.md``,
+``robustness.png`` and ``config.json``. The command line over it is
+``python -m benchmark.study``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmark.core.atomic_io import write_csv_atomic, write_figure_atomic, write_json_atomic, write_text_atomic
+from benchmark.core.config import SheetConfig
+from benchmark.core.provenance import git_commit, versions
+from benchmark.tasks.episode import TaskConfig
+
+from . import report
+from .axes import AXES, sheet_for
+from .cli import StudyArgs
+from .runner import UnitSpec, run_units
+from .table1 import RESULT_COLUMNS
+
+
+def summarise_axis(rows: list[dict], values: list, shapes: list[int], methods: list[str]) -> list[dict]:
+    summary = []
+    for value in values:
+        mine = [r for r in rows if r["value"] == value]
+        for entry in report.summarise(mine, shapes, methods):
+            summary.append({"value": value, **entry})
+    return summary
+
+
+def plot_axis(summary: list[dict], methods: list[str], axis: str, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    colours = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    for method in methods:
+        mine = [e for e in summary if e["method"] == method]
+        xs = [e["value"] for e in mine]
+        style = {"marker": "o", "label": method, "color": colours[method]}
+        axes[0].errorbar(xs, [e["symdiff_mean"] for e in mine], [e["symdiff_std"] for e in mine], capsize=3, **style)
+        if method != "no-tension":
+            axes[1].plot(xs, [100 * e.get("improvement", np.nan) for e in mine], **style)
+            axes[2].plot(xs, [100 * e.get("improvement_symdiff", np.nan) for e in mine], **style)
+    for ax in axes[1:]:  # a near-zero no-tension error makes ratios explode; keep the readable range
+        low, high = ax.get_ylim()
+        ax.set_ylim(max(low, -100), min(high, 100))
+    axes[0].set_ylabel("symmetric difference (sim units²)")
+    axes[1].set_ylabel("improvement, grid score (%)")
+    axes[2].set_ylabel("improvement, symdiff (%)")
+    for ax in axes:
+        ax.set_xlabel(AXES[axis][0])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    write_figure_atomic(path, fig, dpi=100)
+
+
+def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str) -> str:
+    lines = [f"# {title}", "", f"Produced by: `{command}`", "",
+             (f"| {AXES[axis][0]} | method | grid score | symdiff (sim units²) | improvement score (%) | "
+              "improvement symdiff (%) | failed |"), "|---|---|---|---|---|---|---|"]
+    for e in summary:
+        lines.append(f"| {e['value']:g} | {e['method']} | {report.pm(e['score_mean'], e['score_std'])} | "
+                     f"{report.pm(e['symdiff_mean'], e['symdiff_std'], 0)} | "
+                     f"{report.pct(e.get('improvement', float('nan')))} | "
+                     f"{report.pct(e.get('improvement_symdiff', float('nan')))} | {e['failed']} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episodes: int, seed: int, candidates: int,
+              out: Path, workers: int, progress: bool, command: str, args: dict) -> str:
+    """Run the study of ``axis`` over ``values`` and write its files into ``out``; returns the table."""
+    nominal = SheetConfig()
+    sheets = [sheet_for(axis, v, nominal) for v in values]
+    task = TaskConfig()
+    specs, owner = [], []
+    for value, sheet in zip(values, sheets):
+        train = sheet if axis == "resolution" else nominal
+        for shape in study.shapes:
+            for m in study.methods:
+                specs.append(UnitSpec(backend, study.contours[shape], m, episodes, seed, sheet, task,
+                                      study.method_kwargs(m, candidates), str(out), train_sheet=train))
+                owner.append(value)
+    began = time.perf_counter()
+    units = run_units(specs, out, workers=workers, progress=progress)
+    rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
+    summary = summarise_axis(rows, values, study.shapes, study.methods)
+    title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"
+    table = table_axis(summary, study.methods, axis, title, command)
+    write_csv_atomic(out / "results.csv", rows, ["value"] + RESULT_COLUMNS)
+    write_csv_atomic(out / "summary.csv", summary, ["value"] + report.SUMMARY_COLUMNS)
+    write_text_atomic(out / "table.md", table)
+    plot_axis(summary, study.methods, axis, out / "robustness.png", title)
+    write_json_atomic(out / "config.json", {
+        "command": command, "args": args, "values": values, "nominal": dataclasses.asdict(nominal),
+        "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
+                   "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
+        "versions": versions(), "git_commit": git_commit(),
+        "wall_s_this_invocation": round(time.perf_counter() - began, 2),
+    })  # fmt: skip
+    return table

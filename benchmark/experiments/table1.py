@@ -1,0 +1,61 @@
+"""The study of the seed paper's Table 1 on one backend: units over contours and methods, then the tables.
+
+:func:`build_units` turns validated settings into the (shape, method) units of
+the runner; :func:`write_outputs` writes ``results.csv`` (one row per
+episode), ``summary.csv``, ``table.md``, ``improvement.png`` and
+``config.json`` (the command, every setting, package versions, the commit).
+The command line over it is ``python -m benchmark.run``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+from benchmark.core.atomic_io import write_csv_atomic, write_json_atomic
+from benchmark.core.config import SheetConfig
+from benchmark.core.provenance import git_commit, versions
+from benchmark.tasks.episode import TaskConfig
+
+from . import report
+from .cli import StudyArgs
+from .runner import UnitSpec
+
+RESULT_COLUMNS = ["backend", "shape", "name", "method", "episode", "seed", "score", "symdiff", "status", "steps",
+                  "updates", "refused_moves", "pinch_points", "wall_s"]
+# Noise-free episodes are deterministic, so repeats only matter with noise; MuJoCo episodes cost
+# ~0.7 s each, and 5 keep the default mujoco study within 10 minutes on 2 cores.
+DEFAULT_EPISODES = {"spring": 20, "mujoco": 5}
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
+
+
+def build_units(backend: str, study: StudyArgs, episodes: int, seed: int, sheet: SheetConfig, task: TaskConfig,
+                candidates: int, out: Path, train_sheet: SheetConfig | None = None) -> list[UnitSpec]:
+    """One unit per (shape, method), shapes outermost, in the order given."""
+    return [UnitSpec(backend, study.contours[s], m, episodes, seed, sheet, task, study.method_kwargs(m, candidates),
+                     str(out), train_sheet=train_sheet)
+            for s in study.shapes for m in study.methods]
+
+
+def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,
+                  sheet: SheetConfig, task: TaskConfig, workers: int, command: str, args: dict,
+                  wall_s: float) -> tuple[list[dict], list[dict], str]:
+    """Write the study's files into ``out``; returns (episode rows, summary, the table's markdown)."""
+    rows = [row for unit in units for row in unit["rows"]]
+    summary = report.summarise(rows, study.shapes, study.methods)
+    write_csv_atomic(out / "results.csv", rows, RESULT_COLUMNS)
+    write_csv_atomic(out / "summary.csv", summary, report.SUMMARY_COLUMNS)
+    title = f"Tensioning methods on the `{backend}` backend ({sheet.rows}x{sheet.cols} mesh, " \
+            f"{episodes} episodes, seed {seed})"
+    timing = report.timing_line(units, study.methods, workers)
+    report.write_table(out / "table.md", report.table_markdown(summary, study.methods, title, command, timing))
+    report.plot_improvements(summary, study.methods, out / "improvement.png", title)
+    write_json_atomic(out / "config.json", {
+        "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
+        "task": dataclasses.asdict(task), "shapes": study.shapes, "methods": study.methods,
+        "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "order": u["order"],
+                   "policy": u["policy"], "prepare_s": u["prepare_s"], "wall_s": u["wall_s"]} for u in units],
+        "versions": versions(), "git_commit": git_commit(), "wall_s_this_invocation": round(wall_s, 2),
+    })  # fmt: skip
+    return rows, summary, report.table_markdown(summary, study.methods, title, command)

@@ -1,0 +1,64 @@
+"""The segment order of a contour: every permutation cut with no tension, the best kept.
+
+The seed paper's step 4 ("we assume there is no selected pinch point"): each
+cutting order of the contour's segments is cut once with no tensioning on a
+reference backend (noise off, seed 0) and the order with the best 2017 grid
+score is kept (ties: the earlier permutation, the contour's own order first).
+Every method and every backend then cuts in that order, so that backends are
+compared on the same task. The reference backend is the ``spring`` mesh unless
+another factory is given (see docs/episode.md, "Segment order").
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+
+import numpy as np
+
+from benchmark.core.config import SheetConfig
+from benchmark.core.contours import Contour
+from benchmark.core.trajectory import segment_orders
+from benchmark.physics import Backend, make_backend
+
+from .episode import CuttingTask, Episode, TaskConfig
+
+BackendFactory = Callable[[SheetConfig], Backend]
+REFERENCE_BACKEND: BackendFactory = functools.partial(make_backend, "spring")
+
+_ORDER_CACHE: dict[tuple, tuple[int, ...]] = {}
+
+
+def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConfig,
+                    backend_factory: BackendFactory = REFERENCE_BACKEND) -> tuple[int, ...]:
+    """The best no-tension cutting order of ``contour`` on ``backend_factory(config without noise)``.
+
+    Cached per (contour, noise-free sheet, task rules, factory) for the life of the process.
+    """
+    reference = config.replace(noise_sigma=0.0)
+    key = (contour.id, contour.closed, contour.points.tobytes(), reference, task_config, backend_factory)
+    if key in _ORDER_CACHE:
+        return _ORDER_CACHE[key]
+    task = CuttingTask(contour, reference, task_config)
+    backend = backend_factory(reference)
+    best_order, best_score = None, -np.inf
+    for order in segment_orders(task.n_segments):
+        score = Episode(task.with_order(order), backend, track_cut_path=False).run(None, seed=0).score
+        if score > best_score:
+            best_order, best_score = order, score
+    _ORDER_CACHE[key] = best_order
+    return best_order
+
+
+def ordered_task(contour: Contour, config: SheetConfig | None = None, task_config: TaskConfig | None = None,
+                 seed: int = 0, backend_factory: BackendFactory = REFERENCE_BACKEND) -> CuttingTask:
+    """A :class:`CuttingTask` with its cutting order chosen by ``task_config.order``.
+
+    "own" (or a single segment): the contour's own order; "best": :func:`reference_order`.
+    """
+    config = config or SheetConfig()
+    task_config = task_config or TaskConfig()
+    task = CuttingTask(contour, config, task_config, seed)
+    if task._order is not None:
+        return task
+    return task.with_order(reference_order(contour, config, task_config, backend_factory))
