@@ -1,7 +1,7 @@
 """Fixed tensioning: pinch the best of N sampled candidate points and hold still.
 
 Each candidate is evaluated with one full episode (pinch, hold, cut); the best
-grid score wins. The chosen point is reported in the results table.
+grid score among the cuts that do not leak wins. The chosen point is reported in the results table.
 """
 
 from __future__ import annotations
@@ -27,14 +27,14 @@ class Fixed(ScriptedPolicy):
         rng = np.random.default_rng([self.seed, task.contour.id])
         candidates = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
         episode = Episode(task, backend, track_cut_path=False)
-        best, best_score = None, -np.inf
+        best, best_rank = None, None
         self.candidate_scores = []
         for x, y in candidates:
             self.point = (float(x), float(y))
-            score = episode.run(self, seed=self.seed).score
-            self.candidate_scores.append((self.point[0], self.point[1], score))
-            if score > best_score:
-                best, best_score = self.point, score
+            result = episode.run(self, seed=self.seed)
+            self.candidate_scores.append((self.point[0], self.point[1], result.score))
+            if best_rank is None or result.rank > best_rank:  # a leaking cut is never preferred
+                best, best_rank = self.point, result.rank
         self.point = best
 
     def describe(self) -> dict:

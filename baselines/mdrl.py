@@ -128,10 +128,11 @@ class MDRL(ScriptedPolicy):
         best = None
         for combo in combos:
             plan = _Plan([groups[i][c] for i, c in enumerate(combo)], policies[combo[-1]])
-            score = episode.run(plan, seed=self.seed).score
-            if best is None or score > best[0]:
-                best = (score, combo, plan)
-        score, combo, self.plan = best
+            result = episode.run(plan, seed=self.seed)
+            if best is None or result.rank > best[0].rank:  # a leaking cut is never preferred
+                best = (result, combo, plan)
+        result, combo, self.plan = best
+        score = result.score
         self.record = {"order": list(order), "candidates_per_segment": [len(g) for g in groups],
                        "combinations_tried": len(combos), "best_combination": list(combo),
                        "pinch_points": [list(p) for p in self.plan.points], "eval_score": score,

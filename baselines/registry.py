@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from benchmark.core.errors import unknown_choice
+from benchmark.core.errors import InvalidInput, unknown_choice
 
 METHODS = {
     "no-tension": ("baselines.no_tension", "NoTension"),
@@ -22,6 +22,9 @@ def parse_methods(spec: str) -> list[str]:
     for name in names:
         if name not in METHODS:
             raise unknown_choice("method", name, METHODS)
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise InvalidInput(f"method {repeated[0]!r} is given twice in {spec!r}; valid: each method once")
     return names
 
 

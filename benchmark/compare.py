@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         out = check_writable_dir(args.out)
         text = run_comparison(study, episodes=args.episodes, seed=args.seed, candidates=args.candidates, sheet=sheet,
                               out=out, runs=Path(args.runs), workers=args.workers, progress=not args.no_progress,
-                              command=command)
+                              command=command, args=vars(args), overwrite=args.overwrite)
         print(text)
     return 0
 

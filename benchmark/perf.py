@@ -11,7 +11,7 @@ import statistics
 import sys
 import time
 
-from benchmark.experiments.cli import add_sheet_args, exit_on_user_error, sheet_config_from_args
+from benchmark.experiments.cli import add_sheet_args, check_at_least, exit_on_user_error, sheet_config_from_args
 from benchmark.physics import BACKENDS, make_backend
 
 
@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     add_sheet_args(parser)
     args = parser.parse_args(argv)
     with exit_on_user_error():
+        if args.updates is not None:
+            check_at_least("--updates", args.updates, 1)
+        check_at_least("--repeats", args.repeats, 1)
         config = sheet_config_from_args(args)
         backend = make_backend(args.backend, config)
         updates = args.updates or (2000 if args.backend == "spring" else 200)

@@ -31,8 +31,9 @@ from benchmark.experiments.cli import (
     resolve_study_args,
     sheet_config_from_args,
 )
+from benchmark.experiments.results_folder import claim
 from benchmark.experiments.runner import run_units
-from benchmark.experiments.table1 import DEFAULT_EPISODES, DEFAULT_WORKERS, build_units, write_outputs
+from benchmark.experiments.table1 import DEFAULT_EPISODES, DEFAULT_WORKERS, RESULT_FILES, build_units, write_outputs
 from benchmark.media.render import RenderUnavailable
 from benchmark.physics import BACKENDS, check_backend
 from benchmark.tasks.episode import TaskConfig
@@ -63,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         task = TaskConfig(order=args.order)
         out = Path(args.out or f"results/{args.backend}")
         specs = build_units(args.backend, study, args.episodes, args.seed, sheet, task, args.candidates, out)
+        claim(out, RESULT_FILES, [s.key() for s in specs], args.overwrite)
         media = media_from_args(args)  # InvalidInput: unknown camera, bad size, unwritable --record/--video
         check_writable_dir(out)
         gl_error = None

@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         out = check_writable_dir(args.out or f"results/robustness/{args.axis}")
         table = run_study(args.axis, values, study, backend=args.backend, episodes=args.episodes, seed=args.seed,
                           candidates=args.candidates, out=out, workers=args.workers, progress=not args.no_progress,
-                          command=command, args=vars(args))
+                          command=command, args=vars(args), overwrite=args.overwrite)
         print(table)
     return 0
 

@@ -15,9 +15,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from benchmark.core.atomic_io import check_replaceable, check_writable_dir
 from benchmark.core.contours import BUILTIN_CONTOURS, parse_shapes
 from benchmark.core.errors import BenchmarkError, InvalidInput
-from benchmark.experiments.cli import add_sheet_args, exit_on_user_error, parse_size, sheet_config_from_args
+from benchmark.experiments.cli import (
+    add_sheet_args,
+    check_at_least,
+    exit_on_user_error,
+    parse_size,
+    sheet_config_from_args,
+)
 from benchmark.media.frames import bench, episode_setup, write_frame
 from benchmark.media.observers import EpisodeMedia, MediaOptions
 from benchmark.media.render import CAMERAS, check_camera, configure_gl
@@ -68,6 +75,13 @@ def main(argv: list[str] | None = None) -> int:
         if len(shape) != 1:
             raise InvalidInput(f"invalid --shape {args.shape!r}; valid: one contour id")
         pinch = _pinch(args.pinch)
+        check_at_least("--repeats", args.repeats, 1)
+        for target in (args.frame, args.mp4):
+            if target is not None:
+                if not target.strip():
+                    raise InvalidInput(f"invalid path {target!r}; valid: a non-empty file path")
+                check_replaceable(target)
+                check_writable_dir(Path(target).parent)
         if args.frame:
             episode, policy = episode_setup(args.backend, config, shape[0], args.method, pinch, args.seed)
             path = write_frame(args.frame, episode, policy, args.step, args.camera, size, seed=args.seed)

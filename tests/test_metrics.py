@@ -260,3 +260,24 @@ def test_improvement_sign_and_zero_case():
     assert improvement(10.0, 20.0) == pytest.approx(-0.5)
     assert improvement(0.0, 0.0) == 0.0
     assert math.isnan(improvement(-5.0, 0.0))
+
+
+def test_a_leak_is_flagged_and_never_rewarded():
+    """Corner points only: the shape band is four 2 x 2 blocks (16 cells) with gaps, so with nothing cut the
+    128 free cells are one region: both fills find all of it (newin = newout = 128), inside = 0,
+    outside = 128, extra = cut XOR shape = the 16 uncut shape cells, and the plain formula gives
+    -score = -((0 - 128) + (128 - 128) + 16) = +112, a reward for a cut that separated nothing.
+    It is flagged and scored the 2017 penalty instead."""
+    from benchmark.core.metrics import LEAK_SCORE
+
+    corners = traj_of([(3, 3), (3, 8), (8, 8), (8, 3), (3, 3)])
+    p = parts(np.zeros(144, dtype=bool), corners, "points")
+    assert (p.shape, p.inside, p.outside, p.newin, p.newout, p.extra) == (16, 0, 128, 128, 128, 16)
+    assert p.raw == 112.0 and p.leak and p.reported == LEAK_SCORE == -600.0
+    assert grid_score(unit_rest(12, 12), np.zeros(144, dtype=bool), 12, 12, corners, R) == -600.0
+
+
+def test_a_closed_cut_does_not_leak():
+    # The dense ring band (40 cells) separates the 9 inside cells from the 95 outside ones: no leak.
+    p = parts(removed_of(ring_cells()))
+    assert not p.leak and (p.newin, p.newout) == (9, 95)

@@ -18,7 +18,7 @@ from .errors import InvalidInput, unknown_choice
 CLIP_RULES = ("edges", "corners")
 CUT_RULES = ("owned", "all")
 REFERENCE_SPACING = 20.0  # spacing of the 2017 mesh; radii below are given at it
-MIN_RESOLUTION, MAX_RESOLUTION = 2, 200
+MIN_RESOLUTION, MAX_RESOLUTION = 3, 64  # above 64 x 64 the 2017 grid score can leak on a built-in (heart, 100 x 100)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,6 @@ File formats read by :func:`load_contours` (detected from the top-level key):
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +22,7 @@ from .atomic_io import write_text_atomic
 from .contours import SHEET_MAX, SHEET_MIN, SHEET_SPAN, Contour, make_contour
 from .errors import InvalidInput
 
+MAX_FILE_BYTES = 16 * 2**20  # read no further: /dev/zero is not a contour file
 DESIGN_ORIGIN, DESIGN_CELL = 50.0, 10.0  # 2017 design grid: sim = origin + cell * design
 
 
@@ -79,7 +79,12 @@ def load_contours(path) -> dict[int, Contour]:
     """Read a contour file of either format (see the module docstring); {id: Contour}."""
     where = str(path)
     try:
-        data = json.loads(Path(path).read_text())
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise InvalidInput(f"{where}: contour file larger than {MAX_FILE_BYTES // 2**20} MiB; valid: a JSON "
+                               "contour file (at most 2000 points per contour)")
+        data = json.loads(raw.decode("utf-8"))
     except OSError as err:
         raise InvalidInput(f"{where}: cannot read contour file ({err.strerror}); valid: a readable JSON file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:

@@ -26,6 +26,7 @@ SHEET_MIN = SheetConfig().sheet_min  # 50: the frame does not change with mesh r
 SHEET_MAX = SheetConfig().sheet_max  # 530
 SHEET_SPAN = SHEET_MAX - SHEET_MIN
 MIN_POINTS = 3
+MAX_POINTS = 2000  # 20,000 dense trajectory points; a longer contour is refused, not slowly cut
 LOOP_TOL = 10.0  # sim units: a contour is a loop when its end points are closer than this (2017 rule)
 
 
@@ -58,6 +59,11 @@ def make_contour(cid: int, name: str, closed: bool, points, where: str = "", sou
     ``source = (frame name, (n, 2) file values)`` adds a bad point's file value to the message.
     """
     prefix = f"{where}: " if where else ""
+    if isinstance(cid, bool) or not isinstance(cid, (int, np.integer)) or cid < 1:
+        raise InvalidInput(f"{prefix}contour id {cid!r}; valid: integers >= 1")
+    if len(points) > MAX_POINTS:
+        raise InvalidInput(f"{prefix}contour {cid}: {len(points)} points; valid: at most {MAX_POINTS} "
+                           "(resample the contour: the scissors path is resampled to 10 points per point)")
     pts = np.array(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise InvalidInput(f"{prefix}contour {cid}: points of shape {pts.shape}; valid: a list of [x, y] pairs")
@@ -90,8 +96,8 @@ def make_contour(cid: int, name: str, closed: bool, points, where: str = "", sou
 # (split at sharp corners so that the corners stay exact), then resampled to
 # points evenly spaced in arc length: the 2017 resampling is even in the point
 # index, so even points give an even scissors path (steps under 10 units, the
-# cut radius). Closed shapes sit inside [120, 460]^2; open curves run from the
-# x = 50 edge to the x = 530 edge (the hairpin back to x = 50).
+# cut radius). Closed shapes sit inside [120, 460]^2; open curves run from one
+# edge of the sheet to an edge (the hairpin from x = 50 back to x = 50).
 
 DENSE = 721  # samples per parametric piece before the even resampling
 

@@ -14,6 +14,10 @@ class InvalidInput(BenchmarkError, ValueError):
     """A value the user gave is not valid; the message names it and the valid choices."""
 
 
+class WriteFailed(BenchmarkError, OSError):
+    """A result file could not be written (full disk, no permission); nothing was replaced."""
+
+
 class SimulationUnstable(BenchmarkError, RuntimeError):
     """The physics produced non-finite or exploding state; the episode is void."""
 

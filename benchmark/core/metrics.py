@@ -28,6 +28,8 @@ from shapely.ops import split
 from .errors import InvalidInput, unknown_choice
 
 SHAPE_RULES = ("points", "polyline")
+OUTSIDE_SEED = (4, 0)  # the 2017 fill of the outside after the cut (vertex [0, 0] is removed on the 2017 mesh)
+LEAK_SCORE = -600.0  # a leaky cut scores this (the 2017 code later clamped positive scores to -600)
 _FOUR = ndimage.generate_binary_structure(2, 1)  # 4-neighbour connectivity
 
 
@@ -113,11 +115,21 @@ class GridScoreParts:
     newout: int  # fill from (4, 0) over cells neither cut nor shape
     newin: int  # fill from the centre cell over the same
     score: int  # (inside - newin) + (outside - newout) + extra
+    leak: bool = False  # the two fills are one region: the cut (and the shape band) let them meet
+
+    @property
+    def raw(self) -> float:
+        """-score as the 2017 formula gives it, leak or not."""
+        return float(-self.score)
 
     @property
     def reported(self) -> float:
-        """The value the study reports: -score (0 is perfect, lower is worse)."""
-        return float(-self.score)
+        """The value the study reports: -score (0 is perfect, lower is worse); :data:`LEAK_SCORE` for a leak.
+
+        A leak is the only way to a positive -score: while the fills stay apart,
+        newin + newout <= free cells <= inside + outside + extra, so -score <= 0.
+        """
+        return LEAK_SCORE if self.leak else float(-self.score)
 
 
 def grid_score_parts(
@@ -133,11 +145,14 @@ def grid_score_parts(
     inside = rows * cols - n_out - n_shape
     cut = dilate2x2(removed.reshape(rows, cols))
     free = ~cut & ~shape
-    newout = int(flood_fill(free, (4, 0)).sum())
-    newin = int(flood_fill(free, (rows // 2, cols // 2)).sum())
+    out_fill = flood_fill(free, OUTSIDE_SEED)
+    centre = (rows // 2, cols // 2)
+    newout = int(out_fill.sum())
+    newin = int(flood_fill(free, centre).sum())
     extra = int((cut ^ shape).sum())
     score = (inside - newin) + (n_out - newout) + extra
-    return GridScoreParts(n_shape, n_out, inside, int(cut.sum()), extra, newout, newin, score)
+    leak = bool(newout and out_fill[centre])
+    return GridScoreParts(n_shape, n_out, inside, int(cut.sum()), extra, newout, newin, score, leak)
 
 
 def grid_score(

@@ -36,4 +36,7 @@ def parse_values(axis: str, text: str | None) -> list[float]:
         raise InvalidInput(f"invalid --values {text!r}; valid: comma-separated finite numbers")
     if axis == "resolution":
         values = [int(v) for v in values]
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        raise InvalidInput(f"value {repeated[0]:g} is given twice in --values {text!r}; valid: each value once")
     return values

@@ -53,6 +53,8 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--workers", type=int, default=workers, 
                         help=f"processes to spread units over (default {workers})")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the output folder's result files even when other settings made them")
 
 
 @dataclass(frozen=True)
@@ -74,8 +76,21 @@ def check_at_least(name: str, value: int, low: int) -> int:
     return value
 
 
+PATH_FLAGS = ("out", "contours", "runs", "record", "video")
+
+
+def check_paths_given(args: argparse.Namespace) -> None:
+    """An explicitly empty path (``--out=``) is an error, never the default folder."""
+    for name in PATH_FLAGS:
+        value = getattr(args, name, None)
+        if value is not None and not str(value).strip():
+            raise InvalidInput(f"invalid --{name} {value!r}; valid: a non-empty path (omit the flag for the default)")
+
+
 def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
     """Validate the study arguments (InvalidInput before anything is written)."""
+    check_paths_given(args)
+    check_at_least("--seed", args.seed, 0)
     methods = parse_methods(args.methods)
     if "no-tension" not in methods:
         methods = ["no-tension"] + methods  # improvements need the baseline

@@ -12,22 +12,27 @@ displacement. The command line over it is ``python -m benchmark.compare``.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
-from benchmark.core.atomic_io import check_writable_dir, write_csv_atomic, write_text_atomic
+from benchmark.core.atomic_io import check_writable_dir, csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
+from benchmark.core.provenance import git_commit, versions
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import TaskConfig
 
 from . import report
 from .cli import StudyArgs
+from .results_folder import claim
 from .runner import run_units
 from .table1 import build_units
 
 BACKEND_PAIR = ("spring", "mujoco")
+COMPARE_FILES = ["compare.md", "compare.csv", "config.json"]
 PULLS = {"+y": (0.0, 1.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+z": (0.0, 0.0, 1.0)}  # unit directions
 
 
@@ -120,17 +125,30 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
 
 
 def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: int, sheet: SheetConfig, out: Path,
-                   runs: Path, workers: int, progress: bool, command: str) -> str:
-    """Run the units of both backends (under ``runs/<backend>``), write compare.md/.csv into ``out``."""
-    summaries = {}
+                   runs: Path, workers: int, progress: bool, command: str, args: dict, overwrite: bool = False) -> str:
+    """Run the units of both backends (under ``runs/<backend>``), write compare.md/.csv/config.json into ``out``.
+
+    Refuses (InvalidInput) to replace a comparison of ``out`` made with other settings unless ``overwrite``.
+    """
+    specs = {backend: build_units(backend, study, episodes, seed, sheet, TaskConfig(), candidates, runs / backend)
+             for backend in BACKEND_PAIR}
+    claim(out, COMPARE_FILES, [s.key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
+    summaries, records = {}, []
+    began = time.perf_counter()
     for backend in BACKEND_PAIR:
-        backend_out = check_writable_dir(runs / backend)
-        specs = build_units(backend, study, episodes, seed, sheet, TaskConfig(), candidates, backend_out)
-        units = run_units(specs, backend_out, workers=workers, progress=progress)
+        units = run_units(specs[backend], check_writable_dir(runs / backend), workers=workers, progress=progress)
         summaries[backend] = report.summarise([r for u in units for r in u["rows"]], study.shapes, study.methods)
+        records += [{"backend": backend, "shape": u["shape"], "method": u["method"], "key": u["key"],
+                     "wall_s": u["wall_s"]} for u in units]
     taus, rho = rank_agreement(summaries, study.shapes, study.methods)
     deformation = static_check(sheet)
     text = compare_markdown(summaries, study.shapes, study.methods, taus, rho, deformation, command)
-    write_csv_atomic(out / "compare.csv", [e for s in summaries.values() for e in s], report.SUMMARY_COLUMNS)
-    write_text_atomic(out / "compare.md", text)
+    write_files_atomic({
+        out / "compare.csv": csv_bytes([e for s in summaries.values() for e in s], report.SUMMARY_COLUMNS),
+        out / "compare.md": text.encode("utf-8"),
+        out / "config.json": json_bytes({
+            "command": command, "args": args, "sheet": dataclasses.asdict(sheet), "shapes": study.shapes,
+            "methods": study.methods, "units": records, "deformation": deformation, "versions": versions(),
+            "git_commit": git_commit(), "wall_s_this_invocation": round(time.perf_counter() - began, 2)}),
+    })
     return text

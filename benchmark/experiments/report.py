@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from benchmark.core.atomic_io import write_figure_atomic, write_text_atomic
-from benchmark.core.metrics import improvement
+from benchmark.core.atomic_io import figure_bytes
+from benchmark.core.metrics import LEAK_SCORE, improvement
 
-SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "failed", "score_mean", "score_std",
+SCORED = ("ok", "leak")  # statuses of an episode that was cut to the end and scored
+SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "failed", "leaks", "score_mean", "score_std",
                    "symdiff_mean", "symdiff_std", "improvement", "improvement_symdiff"]
 
 
@@ -41,11 +41,12 @@ def summarise(rows: list[dict], shapes: list[int], methods: list[str]) -> list[d
             mine = [r for r in rows if r["shape"] == shape and r["method"] == method]
             if not mine:
                 continue
-            ok = [r for r in mine if r["status"] == "ok"]
+            ok = [r for r in mine if r["status"] in SCORED]  # a leak is scored (the 2017 penalty), and counted
             score, score_std = _stats([r["score"] for r in ok])
             area, area_std = _stats([r["symdiff"] for r in ok])
             entry = {"backend": mine[0]["backend"], "shape": shape, "name": mine[0]["name"], "method": method,
-                     "episodes": len(mine), "failed": len(mine) - len(ok), "score_mean": score,
+                     "episodes": len(mine), "failed": len(mine) - len(ok),
+                     "leaks": sum(r["status"] == "leak" for r in mine), "score_mean": score,
                      "score_std": score_std, "symdiff_mean": area, "symdiff_std": area_std}
             if method == "no-tension":
                 base = entry
@@ -103,6 +104,7 @@ def table_markdown(summary: list[dict], methods: list[str], title: str, command:
                 value = entry.get(metric, float("nan")) if entry else float("nan")
                 columns[m].append(value)
                 failed = f" ({entry['failed']} failed)" if entry and entry["failed"] else ""
+                failed += f" ({entry['leaks']} leaked)" if entry and entry.get("leaks") else ""
                 cells.append(pct(value) + failed)
             lines.append("| " + " | ".join(cells) + " |")
         for stat, fn in (("mean", np.nanmean), ("std", np.nanstd)):
@@ -115,11 +117,15 @@ def table_markdown(summary: list[dict], methods: list[str], title: str, command:
             wins = {m: int(np.sum(np.asarray(columns[m], dtype=float) > 0)) for m in others}
             lines += ["", "Contours improved: " + ", ".join(f"{m} {wins[m]}/{len(shapes)}" for m in others)]
         lines.append("")
+    leaks = {m: sum(e.get("leaks", 0) for e in summary if e["method"] == m) for m in methods}
+    episodes = {m: sum(e["episodes"] for e in summary if e["method"] == m) for m in methods}
+    lines += [f"Leaky cuts (status=leak, scored {LEAK_SCORE:g} as the 2017 code did; see docs/metrics.md): "
+              + ", ".join(f"{m} {leaks[m]}/{episodes[m]}" for m in methods) + ".", ""]
     return "\n".join(lines)
 
 
-def plot_improvements(summary: list[dict], methods: list[str], path: Path, title: str) -> None:
-    """Bar chart: per-shape improvement of each method (grid score and symdiff), PNG."""
+def plot_improvements(summary: list[dict], methods: list[str], title: str) -> bytes | None:
+    """Bar chart: per-shape improvement of each method (grid score and symdiff), PNG bytes (None: no method)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -127,7 +133,7 @@ def plot_improvements(summary: list[dict], methods: list[str], path: Path, title
 
     others = [m for m in methods if m != "no-tension"]
     if not others:
-        return
+        return None
     shapes = sorted({e["shape"] for e in summary})
     get = {(e["shape"], e["method"]): e for e in summary}
     fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.6 * len(shapes) + 2), 7), sharex=True)
@@ -144,8 +150,4 @@ def plot_improvements(summary: list[dict], methods: list[str], path: Path, title
     axes[1].set_xticks(np.arange(len(shapes)), [str(s) for s in shapes])
     axes[1].set_xlabel("shape")
     fig.tight_layout()
-    write_figure_atomic(path, fig, dpi=110)
-
-
-def write_table(path: Path, text: str) -> None:
-    write_text_atomic(path, text)
+    return figure_bytes(fig, dpi=110)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
+import sys
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -107,7 +108,7 @@ def run_unit(spec: UnitSpec) -> dict:
                                                         spec.seed + e), spec.sheet) if spec.media else None
             try:
                 result = episode.run(policy, seed=spec.seed + e, observer=observer)
-                row.update(status="ok", score=result.score, symdiff=result.symdiff, steps=result.steps,
+                row.update(status="leak" if result.leak else "ok", score=result.score, symdiff=result.symdiff, steps=result.steps,
                            updates=result.updates, refused_moves=result.refused_moves,
                            pinch_points=json.dumps(result.pinch_points))
             except SimulationUnstable as err:
@@ -133,19 +134,52 @@ def _guarded(spec: UnitSpec) -> dict:
         return {"error": traceback.format_exc(), "user_error": False}
 
 
+MAX_UNIT_BYTES = 64 * 2**20  # a unit file larger than this is not one of ours
+ROW_KEYS = ("episode", "seed", "status", "score", "symdiff")
+
+
+def load_unit(spec: UnitSpec, out: Path) -> tuple[dict | None, str | None]:
+    """The finished unit stored for ``spec`` under ``out``, or (None, why it cannot be used).
+
+    (None, None) when there is no file. A file that is not one complete unit of this spec
+    (unreadable, truncated, another key, a row missing, rows of the wrong shape) is not used.
+    """
+    path = spec.path(out)
+    try:
+        if path.stat().st_size > MAX_UNIT_BYTES:
+            return None, "unit file too large"
+        record = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None, None
+    except (OSError, ValueError) as err:
+        return None, f"unreadable unit file ({type(err).__name__})"
+    rows = record.get("rows") if isinstance(record, dict) else None
+    if not isinstance(rows, list) or record.get("key") != spec.key():
+        return None, "not a unit record of these settings"
+    if len(rows) != spec.episodes or not all(isinstance(r, dict) and all(k in r for k in ROW_KEYS) for r in rows):
+        return None, f"incomplete unit record ({len(rows)} rows, {spec.episodes} expected)"
+    if [r["episode"] for r in rows] != list(range(spec.episodes)):
+        return None, "unit record rows out of order"
+    for row in rows:  # the name is not part of the key: show the contour's current name
+        row["name"] = spec.contour.name
+    return record, None
+
+
 def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool = True) -> list[dict]:
     """Run (or load, when already finished) every unit; returns the unit records in ``specs`` order."""
     done: dict[int, dict] = {}
     todo = []
     for i, spec in enumerate(specs):
-        path = spec.path(out)
-        if path.exists():
-            try:
-                done[i] = json.loads(path.read_text())
-                continue
-            except (OSError, json.JSONDecodeError):
-                pass  # a corrupt unit is simply run again
+        record, problem = load_unit(spec, out)
+        if record is not None:
+            done[i] = record
+            continue
+        if problem is not None:
+            print(f"warning: {spec.path(out)}: {problem}; the unit is computed again", file=sys.stderr)
         todo.append(i)
+    if workers > max(len(todo), 2):  # more processes than units would only fork idle workers
+        print(f"note: --workers {workers} capped at {len(todo)}, the number of units to run", file=sys.stderr)
+        workers = max(len(todo), 1)
     bar = tqdm(total=len(specs), initial=len(done), desc="units", unit="unit", disable=not progress)
 
     failures: list[tuple[int, dict]] = []

@@ -16,16 +16,20 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.core.atomic_io import write_csv_atomic, write_figure_atomic, write_json_atomic, write_text_atomic
+from benchmark.core.atomic_io import csv_bytes, figure_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.provenance import git_commit, versions
 from benchmark.tasks.episode import TaskConfig
+from benchmark.tasks.segment_order import check_searchable
 
 from . import report
 from .axes import AXES, sheet_for
 from .cli import StudyArgs
+from .results_folder import claim
 from .runner import UnitSpec, run_units
 from .table1 import RESULT_COLUMNS
+
+STUDY_FILES = ["results.csv", "summary.csv", "table.md", "robustness.png", "config.json"]
 
 
 def summarise_axis(rows: list[dict], values: list, shapes: list[int], methods: list[str]) -> list[dict]:
@@ -37,7 +41,8 @@ def summarise_axis(rows: list[dict], values: list, shapes: list[int], methods: l
     return summary
 
 
-def plot_axis(summary: list[dict], methods: list[str], axis: str, path: Path, title: str) -> None:
+def plot_axis(summary: list[dict], methods: list[str], axis: str, title: str) -> bytes:
+    """The three panels of a robustness study (symdiff, both improvements) against the axis, PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -65,27 +70,32 @@ def plot_axis(summary: list[dict], methods: list[str], axis: str, path: Path, ti
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    write_figure_atomic(path, fig, dpi=100)
+    return figure_bytes(fig, dpi=100)
 
 
 def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str) -> str:
     lines = [f"# {title}", "", f"Produced by: `{command}`", "",
              (f"| {AXES[axis][0]} | method | grid score | symdiff (sim units²) | improvement score (%) | "
-              "improvement symdiff (%) | failed |"), "|---|---|---|---|---|---|---|"]
+              "improvement symdiff (%) | failed | leaked |"), "|---|---|---|---|---|---|---|---|"]
     for e in summary:
         lines.append(f"| {e['value']:g} | {e['method']} | {report.pm(e['score_mean'], e['score_std'])} | "
                      f"{report.pm(e['symdiff_mean'], e['symdiff_std'], 0)} | "
                      f"{report.pct(e.get('improvement', float('nan')))} | "
-                     f"{report.pct(e.get('improvement_symdiff', float('nan')))} | {e['failed']} |")
+                     f"{report.pct(e.get('improvement_symdiff', float('nan')))} | {e['failed']} | {e['leaks']} |")
     return "\n".join(lines) + "\n"
 
 
 def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episodes: int, seed: int, candidates: int,
-              out: Path, workers: int, progress: bool, command: str, args: dict) -> str:
-    """Run the study of ``axis`` over ``values`` and write its files into ``out``; returns the table."""
+              out: Path, workers: int, progress: bool, command: str, args: dict, overwrite: bool = False) -> str:
+    """Run the study of ``axis`` over ``values`` and write its files into ``out``; returns the table.
+
+    Refuses (InvalidInput) to replace result files of ``out`` made with other settings unless ``overwrite``.
+    """
     nominal = SheetConfig()
     sheets = [sheet_for(axis, v, nominal) for v in values]
     task = TaskConfig()
+    for shape in study.shapes:
+        check_searchable(study.contours[shape], task)
     specs, owner = [], []
     for value, sheet in zip(values, sheets):
         train = sheet if axis == "resolution" else nominal
@@ -94,21 +104,25 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
                 specs.append(UnitSpec(backend, study.contours[shape], m, episodes, seed, sheet, task,
                                       study.method_kwargs(m, candidates), str(out), train_sheet=train))
                 owner.append(value)
+    claim(out, STUDY_FILES, [s.key() for s in specs], overwrite)
     began = time.perf_counter()
     units = run_units(specs, out, workers=workers, progress=progress)
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"
     table = table_axis(summary, study.methods, axis, title, command)
-    write_csv_atomic(out / "results.csv", rows, ["value"] + RESULT_COLUMNS)
-    write_csv_atomic(out / "summary.csv", summary, ["value"] + report.SUMMARY_COLUMNS)
-    write_text_atomic(out / "table.md", table)
-    plot_axis(summary, study.methods, axis, out / "robustness.png", title)
-    write_json_atomic(out / "config.json", {
+    files = {
+        "results.csv": csv_bytes(rows, ["value"] + RESULT_COLUMNS),
+        "summary.csv": csv_bytes(summary, ["value"] + report.SUMMARY_COLUMNS),
+        "table.md": table.encode("utf-8"),
+        "robustness.png": plot_axis(summary, study.methods, axis, title),
+    }
+    files["config.json"] = json_bytes({
         "command": command, "args": args, "values": values, "nominal": dataclasses.asdict(nominal),
         "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
                    "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
         "versions": versions(), "git_commit": git_commit(),
         "wall_s_this_invocation": round(time.perf_counter() - began, 2),
     })  # fmt: skip
+    write_files_atomic({out / name: data for name, data in files.items()})
     return table

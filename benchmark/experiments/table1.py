@@ -13,15 +13,17 @@ import dataclasses
 import os
 from pathlib import Path
 
-from benchmark.core.atomic_io import write_csv_atomic, write_json_atomic
+from benchmark.core.atomic_io import csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.provenance import git_commit, versions
 from benchmark.tasks.episode import TaskConfig
+from benchmark.tasks.segment_order import check_searchable
 
 from . import report
 from .cli import StudyArgs
 from .runner import UnitSpec
 
+RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "config.json"]
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "episode", "seed", "score", "symdiff", "status", "steps",
                   "updates", "refused_moves", "pinch_points", "wall_s"]
 # Noise-free episodes are deterministic, so repeats only matter with noise; MuJoCo episodes cost
@@ -33,6 +35,8 @@ DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 def build_units(backend: str, study: StudyArgs, episodes: int, seed: int, sheet: SheetConfig, task: TaskConfig,
                 candidates: int, out: Path, train_sheet: SheetConfig | None = None) -> list[UnitSpec]:
     """One unit per (shape, method), shapes outermost, in the order given."""
+    for shape in study.shapes:
+        check_searchable(study.contours[shape], task)
     return [UnitSpec(backend, study.contours[s], m, episodes, seed, sheet, task, study.method_kwargs(m, candidates),
                      str(out), train_sheet=train_sheet)
             for s in study.shapes for m in study.methods]
@@ -44,18 +48,21 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     """Write the study's files into ``out``; returns (episode rows, summary, the table's markdown)."""
     rows = [row for unit in units for row in unit["rows"]]
     summary = report.summarise(rows, study.shapes, study.methods)
-    write_csv_atomic(out / "results.csv", rows, RESULT_COLUMNS)
-    write_csv_atomic(out / "summary.csv", summary, report.SUMMARY_COLUMNS)
     title = f"Tensioning methods on the `{backend}` backend ({sheet.rows}x{sheet.cols} mesh, " \
             f"{episodes} episodes, seed {seed})"
     timing = report.timing_line(units, study.methods, workers)
-    report.write_table(out / "table.md", report.table_markdown(summary, study.methods, title, command, timing))
-    report.plot_improvements(summary, study.methods, out / "improvement.png", title)
-    write_json_atomic(out / "config.json", {
+    files = {
+        "results.csv": csv_bytes(rows, RESULT_COLUMNS),
+        "summary.csv": csv_bytes(summary, report.SUMMARY_COLUMNS),
+        "table.md": report.table_markdown(summary, study.methods, title, command, timing).encode("utf-8"),
+        "improvement.png": report.plot_improvements(summary, study.methods, title),
+    }
+    files["config.json"] = json_bytes({
         "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
         "task": dataclasses.asdict(task), "shapes": study.shapes, "methods": study.methods,
         "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "order": u["order"],
                    "policy": u["policy"], "prepare_s": u["prepare_s"], "wall_s": u["wall_s"]} for u in units],
         "versions": versions(), "git_commit": git_commit(), "wall_s_this_invocation": round(wall_s, 2),
     })  # fmt: skip
+    write_files_atomic({out / name: data for name, data in files.items() if data is not None})
     return rows, summary, report.table_markdown(summary, study.methods, title, command)

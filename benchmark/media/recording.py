@@ -30,11 +30,13 @@ frame view and the time series.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from benchmark.core.atomic_io import check_replaceable
 from benchmark.core.errors import InvalidInput
 
 from .snapshot import CONTOUR_RGB, GAUZE_RGB, PINCH_RGB, SCISSORS_RGB, Snapshot, snapshot
@@ -171,7 +173,7 @@ class EpisodeRecorder:
         from rerun.chunk import Chunk
 
         self._rr, self._chunk = rr, Chunk
-        self.path = Path(path)
+        self.path = check_replaceable(path)
         self._tmp = self.path.with_name(f".{self.path.name}.part")
         self.name = name or self.path.stem
         self.flush_every = flush_every
@@ -284,6 +286,7 @@ class EpisodeRecorder:
         from rerun.chunk import LazyChunkStream
 
         self.flush()
+        check_replaceable(self.path)  # it may have become a directory or a device meanwhile
         plain = self.path.with_name(f".{self.path.name}.chunks")
         try:
             LazyChunkStream.from_iter(self._chunks).write_rrd(plain, application_id=APPLICATION_ID,
@@ -324,11 +327,20 @@ def read_recording(path: str | Path) -> RecordingSummary:
     if not path.is_file():
         raise InvalidInput(f"recording {str(path)!r} does not exist; valid: an .rrd file written with --record")
     try:
-        reader = RrdReader(path)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            reader = RrdReader(path)
+        if any("no footer" in str(w.message) for w in caught):
+            # Rerun writes a footer (the file's manifest) last: without it the file was cut short, and a
+            # whole-file scan would still report every step of the chunks that survived.
+            raise InvalidInput(f"recording {str(path)!r} is truncated (it has no footer); valid: a complete .rrd "
+                               "file written with --record")
         stores = reader.recordings()
         if not stores:
             raise ValueError("no recording in the file")
         chunks = list(reader.stream(store=stores[0]))
+    except InvalidInput:
+        raise
     except (OSError, ValueError, RuntimeError) as err:
         detail = " ".join(str(err).split())
         raise InvalidInput(f"cannot read recording {str(path)!r} ({detail}); valid: an .rrd file") from None

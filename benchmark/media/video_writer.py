@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmark.core.atomic_io import check_replaceable
+
 from .render import check_camera, check_size, shared_renderer
 from .snapshot import Snapshot, snapshot
 
@@ -27,7 +29,7 @@ class VideoRecorder:
                  fps: int = DEFAULT_FPS):
         import imageio.v2 as imageio
 
-        self.path = Path(path)
+        self.path = check_replaceable(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.part.mp4")
         self.renderer = shared_renderer(config, check_camera(camera), *check_size(*size))
         self._writer = imageio.get_writer(
@@ -59,6 +61,7 @@ class VideoRecorder:
         self.closed = True
         self._writer.close()
         if self.frames:
+            check_replaceable(self.path)
             os.replace(self._tmp, self.path)
         elif self._tmp.exists():
             self._tmp.unlink()

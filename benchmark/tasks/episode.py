@@ -117,16 +117,25 @@ class Observation:
 
 @dataclass
 class EpisodeResult:
-    """Outcome of one episode: ``score`` is the 2017 grid score (-score; 0 perfect), ``symdiff`` in sim units^2."""
+    """Outcome of one episode: ``score`` is the 2017 grid score (-score; 0 perfect), ``symdiff`` in sim units^2.
+
+    ``leak``: the cut let the 2017 fills meet; ``score`` is then ``metrics.LEAK_SCORE``.
+    """
 
     score: float
     symdiff: float
+    leak: bool
     steps: int
     updates: int
     refused_moves: int
     pinch_points: list = field(default_factory=list)
     cut_path: np.ndarray | None = None
     state: object = None
+
+    @property
+    def rank(self) -> tuple[bool, float]:
+        """Sort key of a selection: any cut that does not leak before any that does, then the score."""
+        return (not self.leak, self.score)
 
 
 class CuttingTask:
@@ -191,9 +200,23 @@ class CuttingTask:
             steps += [Step(position, index, pts[s:s + k]) for s in range(0, len(pts), k)]
         return steps
 
+    def score_parts(self, state) -> metrics.GridScoreParts:
+        """Every count of the 2017 grid score of a final sheet state."""
+        return metrics.grid_score_parts(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
+                                        radius=self.config.cut_radius_at)
+
     def score(self, state) -> float:
-        return metrics.grid_score(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
-                                  radius=self.config.cut_radius_at)
+        """The reported grid score of a final sheet state; a leak scores ``metrics.LEAK_SCORE``.
+
+        A task cutting only some segments (MDRL's local training) leaves the contour open, so its
+        fills always meet: it is scored by the plain formula and never called a leak.
+        """
+        parts = self.score_parts(state)
+        return parts.reported if self.cuts_whole_contour else parts.raw
+
+    @property
+    def cuts_whole_contour(self) -> bool:
+        return len(self.order) == self.n_segments
 
     def symdiff(self, cut_path: np.ndarray) -> float:
         return metrics.symdiff_area(self.trajectory.dense, self.trajectory.closed, cut_path,
@@ -300,7 +323,9 @@ class Episode:
 
     def result(self, with_state: bool = True) -> EpisodeResult:
         state = self.backend.state()
-        score = self.task.score(state)
+        parts = self.task.score_parts(state)
+        leak = parts.leak and self.task.cuts_whole_contour
+        score = parts.reported if self.task.cuts_whole_contour else parts.raw
         cut_path = None
         symdiff = float("nan")
         if self.track:
@@ -308,7 +333,7 @@ class Episode:
                            for k in range(self.task.n_segments)}
             cut_path = reassemble_cut_path(per_segment, self.task.trajectory)
             symdiff = self.task.symdiff(cut_path)
-        return EpisodeResult(score=score, symdiff=symdiff, steps=self.t, updates=state.updates,
+        return EpisodeResult(score=score, symdiff=symdiff, leak=leak, steps=self.t, updates=state.updates,
                              refused_moves=self.refused, pinch_points=list(self.pinch_points),
                              cut_path=cut_path, state=state if with_state else None)
 

@@ -14,11 +14,10 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 
-import numpy as np
-
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
-from benchmark.core.trajectory import segment_orders
+from benchmark.core.errors import InvalidInput
+from benchmark.core.trajectory import build_trajectory, segment_orders
 from benchmark.physics import Backend, make_backend
 
 from .episode import CuttingTask, Episode, TaskConfig
@@ -26,7 +25,18 @@ from .episode import CuttingTask, Episode, TaskConfig
 BackendFactory = Callable[[SheetConfig], Backend]
 REFERENCE_BACKEND: BackendFactory = functools.partial(make_backend, "spring")
 
+MAX_SEARCH_SEGMENTS = 6  # 6! = 720 no-tension episodes; the built-ins have at most 5 segments
 _ORDER_CACHE: dict[tuple, tuple[int, ...]] = {}
+
+
+def check_searchable(contour: Contour, task_config: TaskConfig) -> None:
+    """InvalidInput when the permutation search of ``contour`` would take too long (n! episodes)."""
+    if task_config.order != "best":
+        return
+    n = build_trajectory(contour, max_points=task_config.max_points).n_segments
+    if n > MAX_SEARCH_SEGMENTS:
+        raise InvalidInput(f"contour {contour.id} has {n} segments: the segment-order search would cut {n}! orders; "
+                           f"valid: contours of at most {MAX_SEARCH_SEGMENTS} segments, or --order own")
 
 
 def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConfig,
@@ -35,17 +45,18 @@ def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConf
 
     Cached per (contour, noise-free sheet, task rules, factory) for the life of the process.
     """
+    check_searchable(contour, task_config)
     reference = config.replace(noise_sigma=0.0)
     key = (contour.id, contour.closed, contour.points.tobytes(), reference, task_config, backend_factory)
     if key in _ORDER_CACHE:
         return _ORDER_CACHE[key]
     task = CuttingTask(contour, reference, task_config)
     backend = backend_factory(reference)
-    best_order, best_score = None, -np.inf
+    best_order, best_rank = None, None
     for order in segment_orders(task.n_segments):
-        score = Episode(task.with_order(order), backend, track_cut_path=False).run(None, seed=0).score
-        if score > best_score:
-            best_order, best_score = order, score
+        rank = Episode(task.with_order(order), backend, track_cut_path=False).run(None, seed=0).rank
+        if best_rank is None or rank > best_rank:  # a leaking order is never preferred
+            best_order, best_rank = order, rank
     _ORDER_CACHE[key] = best_order
     return best_order
 

@@ -70,6 +70,40 @@ def default_pinch_point(task: CuttingTask, seed: int) -> tuple[float, float]:
     return float(points[0, 0]), float(points[0, 1])
 
 
+MAX_SEED = 2**32 - 1  # numpy's legacy seeding (used by sb3) takes 32-bit seeds
+
+
+def _check_environment_kwargs(task: CuttingTask, kwargs: dict) -> None:
+    """Refuse environment settings that would end an episode early, never end it, or crash dm_control."""
+    for key in ("flat_observation", "legacy_step"):
+        if key in kwargs and not isinstance(kwargs[key], bool):
+            raise InvalidInput(f"invalid environment_kwargs {key}={kwargs[key]!r}; valid: True or False")
+    if "n_sub_steps" in kwargs and "control_timestep" in kwargs:
+        raise InvalidInput("environment_kwargs give both n_sub_steps and control_timestep; valid: one of them")
+    step_s = task.config.dt * task.task_config.points_per_step  # one control step (Physics.timestep)
+    sub = kwargs.get("n_sub_steps", 1)
+    if "control_timestep" in kwargs:
+        value = kwargs["control_timestep"]
+        ratio = value / step_s if _is_number(value) and value > 0 else float("nan")
+        if not (np.isfinite(ratio) and round(ratio) >= 1 and abs(ratio - round(ratio)) < 1e-6):
+            raise InvalidInput(f"invalid environment_kwargs control_timestep={value!r}; valid: a positive multiple "
+                               f"of the control step {step_s:g} s")
+        sub = round(ratio)
+    if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1:
+        raise InvalidInput(f"invalid environment_kwargs n_sub_steps={sub!r}; valid: integers >= 1")
+    if "time_limit" in kwargs:
+        value = kwargs["time_limit"]
+        needed = len(task.schedule()) * step_s
+        if not _is_number(value) or value < needed - 1e-9:
+            raise InvalidInput(f"invalid environment_kwargs time_limit={value!r}; valid: at least {needed:g} s (the "
+                               "whole cut: an episode cut short would end with reward 0, a perfect score) or inf")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) \
+        and not np.isnan(value)
+
+
 def make_environment(task: CuttingTask, backend: Backend, pinch_point="default", action: str = "discrete",
                      random=0, track_cut_path: bool = False, media=None, **environment_kwargs) -> control.Environment:
     """A dm-control environment over an existing cutting task and backend (what DRL trains on).
@@ -82,6 +116,7 @@ def make_environment(task: CuttingTask, backend: Backend, pinch_point="default",
     for key in environment_kwargs:
         if key not in ENVIRONMENT_KWARGS:
             raise unknown_choice("environment_kwargs key", key, ENVIRONMENT_KWARGS)
+    _check_environment_kwargs(task, environment_kwargs)
     if isinstance(pinch_point, str) and pinch_point == "default":
         seed = random if isinstance(random, (int, np.integer)) else 0
         pinch_point = default_pinch_point(task, int(seed))
@@ -120,9 +155,19 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
     if action not in ACTIONS:
         raise unknown_choice("action", action, ACTIONS)
     random = kwargs.get("random", 0)
-    if not isinstance(random, (int, np.integer)) or isinstance(random, bool):
-        raise InvalidInput(f"invalid random {random!r}; valid: an integer seed")
+    if not isinstance(random, (int, np.integer)) or isinstance(random, bool) or not 0 <= random <= MAX_SEED:
+        raise InvalidInput(f"invalid random {random!r}; valid: an integer seed in 0..{MAX_SEED}")
     sheet = kwargs.get("sheet") or SheetConfig()
+    if not isinstance(sheet, SheetConfig):
+        raise InvalidInput(f"invalid sheet {sheet!r}; valid: a benchmark.core.config.SheetConfig")
+    if not isinstance(kwargs.get("task_config") or TaskConfig(), TaskConfig):
+        raise InvalidInput(f"invalid task_config {kwargs['task_config']!r}; "
+                           "valid: a benchmark.tasks.episode.TaskConfig")
+    if not isinstance(kwargs.get("track_cut_path", False), bool):
+        raise InvalidInput(f"invalid track_cut_path {kwargs['track_cut_path']!r}; valid: True or False")
+    media = kwargs.get("media")
+    if media is not None and not all(callable(getattr(media, name, None)) for name in ("observer", "validate")):
+        raise InvalidInput(f"invalid media {kwargs['media']!r}; valid: a benchmark.media.observers.MediaOptions")
     cutting = ordered_task(_CONTOURS[task_name], sheet, kwargs.get("task_config"), seed=int(random))
     return make_environment(cutting, make_backend(backend, sheet), pinch_point=kwargs.get("pinch_point", "default"),
                             action=action, random=int(random), track_cut_path=bool(kwargs.get("track_cut_path", False)),
