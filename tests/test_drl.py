@@ -141,7 +141,7 @@ def test_missing_or_corrupt_checkpoint_is_one_clear_error(tmp_path, trained):
         text = str(err.value)
         assert message in text and str(path) in text and "\n" not in text
     with pytest.raises(BenchmarkError):
-        load_checkpoint(tmp_path)
+        load_checkpoint(tmp_path, _task(), make_backend("spring"))
 
 
 @pytest.mark.parametrize("overrides, message", [
