@@ -36,12 +36,14 @@ from scipy.spatial import cKDTree
 
 from benchmark.core.atomic_io import write_json_atomic
 from benchmark.core.errors import BenchmarkError
+from benchmark.envs import suite
 from benchmark.physics.base import clip_mask, rest_grid
 from benchmark.tasks.candidates import band_width
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
 from . import drl
 from .base import ScriptedPolicy
+from .trpo import load_hyperparams
 
 
 def segment_candidates(task: CuttingTask, segment_index: int, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -150,8 +152,8 @@ class MDRL(ScriptedPolicy):
         for k, point in enumerate(points):
             policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
                              overrides=self.overrides)
-            name = drl.suite.task_name_of(task.contour)
-            params = drl.load_hyperparams(name, self.hyperparams, self.overrides)
+            name = suite.task_name_of(task.contour)
+            params = load_hyperparams(name, self.hyperparams, self.overrides)
             meta = {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
                     "pinch_point": [float(point[0]), float(point[1])], "action": self.action, "hyperparams": params,
                     "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k),

@@ -21,8 +21,10 @@ import torch
 import yaml
 from stable_baselines3.common.save_util import json_to_data
 
-from baselines import drl
-from baselines.drl import DRL, load_checkpoint, load_hyperparams, read_meta, save_checkpoint
+from baselines import checkpoints, trpo
+from baselines.checkpoints import load_checkpoint, read_meta, save_checkpoint
+from baselines.drl import DRL
+from baselines.trpo import load_hyperparams
 from benchmark.core.contours import BUILTIN_CONTOURS
 from benchmark.core.errors import InvalidInput
 from benchmark.physics import make_backend
@@ -204,7 +206,7 @@ def test_resumed_study_never_runs_a_tampered_checkpoint(tmp_path, monkeypatch):
 
     tiny = tmp_path / "trpo.yml"
     tiny.write_text(yaml.safe_dump({"default": load_hyperparams("default", overrides=TINY)}))
-    monkeypatch.setattr(drl, "HYPERPARAMS", tiny)
+    monkeypatch.setattr(trpo, "HYPERPARAMS", tiny)
     out = tmp_path / "out"
     args = ["--backend", "spring", "--shapes", str(SHAPE), "--methods", "drl", "--candidates", "2", "--workers", "1",
             "--no-progress", "--out", str(out)]
@@ -215,7 +217,7 @@ def test_resumed_study_never_runs_a_tampered_checkpoint(tmp_path, monkeypatch):
     _rewrite(policy_dir / "candidates" / "00.zip", {"data": _sb3_data_exploit(markers[0]),
                                                     "extra.pkl": pickle.dumps(_WriteMarker(markers[0]))})
     _rewrite(policy_dir / "candidates" / "01.zip", {"policy.pth": _torch_exploit(markers[1])})
-    assert main([*args, "--episodes", "2"]) == 0  # new test units, same trained policies: prepare reloads them
+    assert main([*args, "--episodes", "2", "--overwrite"]) == 0  # new test units, same policies: prepare reloads them
     assert not any(m.exists() for m in markers)
     again = json.loads((policy_dir / "config.json").read_text())["candidates"]
     assert [c["resumed"] for c in again] == [True, False]  # 00: weights only; 01: refused, trained again
@@ -229,7 +231,7 @@ def _untouchable_weights(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("weights read before the metadata was checked")
 
-    monkeypatch.setattr(drl, "read_weights", refuse)
+    monkeypatch.setattr(checkpoints, "read_weights", refuse)
     monkeypatch.setattr(torch, "load", refuse)
 
 
@@ -289,18 +291,18 @@ def test_malformed_metadata_is_one_clear_line(checkpoint, task_backend, edit, wo
 
 def test_zip_bombs_and_huge_members_are_refused(checkpoint, task_backend, monkeypatch):
     meta = read_meta(checkpoint)
-    bomb = json.dumps(meta) + " " * (drl.MAX_META_BYTES + 1)  # valid JSON, deflates to a few KB
+    bomb = json.dumps(meta) + " " * (checkpoints.MAX_META_BYTES + 1)  # valid JSON, deflates to a few KB
     _rewrite(checkpoint, {"drl_meta.json": bomb}, compression=zipfile.ZIP_DEFLATED)
     with pytest.raises(InvalidInput) as err:
         read_meta(checkpoint)
     _one_line_refusal(err, checkpoint, "over the", "cap")
     _rewrite(checkpoint, {"drl_meta.json": json.dumps(meta)})
-    monkeypatch.setattr(drl, "MAX_WEIGHTS_BYTES", 2**20)
+    monkeypatch.setattr(checkpoints, "MAX_WEIGHTS_BYTES", 2**20)
     _rewrite(checkpoint, {"policy.pth": bytes(2**20 + 1)}, compression=zipfile.ZIP_DEFLATED)
     with pytest.raises(InvalidInput) as err:
         DRL.load(checkpoint, *task_backend)
     _one_line_refusal(err, checkpoint, "unreadable weights", "over the")
-    _rewrite(checkpoint, {f"pad{i}": b"" for i in range(drl.MAX_MEMBERS)})
+    _rewrite(checkpoint, {f"pad{i}": b"" for i in range(checkpoints.MAX_MEMBERS)})
     with pytest.raises(InvalidInput, match="more than 64 members"):
         read_meta(checkpoint)
 
@@ -309,4 +311,4 @@ def test_save_checkpoint_writes_the_current_format(trained, tmp_path):
     policy, _ = trained
     path = tmp_path / "again.zip"
     save_checkpoint(policy.model, path, {**policy.meta, "format": "baselines.drl/1"})
-    assert read_meta(path)["format"] == drl.FORMAT  # the stored format is the writer's, not the caller's
+    assert read_meta(path)["format"] == checkpoints.FORMAT  # the stored format is the writer's, not the caller's

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import torch
 
-from baselines import drl
-from baselines.drl import DRL, load_checkpoint, load_hyperparams
+from baselines import trpo
+from baselines.checkpoints import load_checkpoint
+from baselines.drl import DRL
 from baselines.registry import make_policy
+from baselines.trpo import load_hyperparams
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import BUILTIN_CONTOURS
 from benchmark.core.errors import BenchmarkError, InvalidInput
@@ -49,10 +51,10 @@ def test_default_hyperparams_are_the_2017_runs():
 @pytest.mark.parametrize("episode_steps, layout", [(50, (10, 50)), (76, (7, 76)), (7, (14, 35)), (600, (1, 600))])
 def test_batch_is_whole_episodes_of_about_n_steps(episode_steps, layout):
     params = load_hyperparams("cut_1_circle")
-    assert drl.batch_layout(params, episode_steps) == layout
+    assert trpo.batch_layout(params, episode_steps) == layout
     n_envs, per_env = layout
-    assert per_env % episode_steps == 0 and n_envs <= drl.MAX_ENVS
-    assert drl.batch_layout({**params, "n_envs": 5}, episode_steps) == (5, 100)
+    assert per_env % episode_steps == 0 and n_envs <= trpo.MAX_ENVS
+    assert trpo.batch_layout({**params, "n_envs": 5}, episode_steps) == (5, 100)
 
 
 def test_training_writes_checkpoints_and_config(trained):
@@ -104,7 +106,7 @@ def test_rerun_resumes_from_checkpoints(trained):
 def test_same_seed_same_policy():
     task, backend = _task(), make_backend("spring")
     params = load_hyperparams("cut_11_diagonal", overrides=TINY)
-    weights = [drl.train(task, backend, (450.0, 450.0), params, seed=3).policy.state_dict() for _ in range(2)]
+    weights = [trpo.train(task, backend, (450.0, 450.0), params, seed=3).policy.state_dict() for _ in range(2)]
     for key in weights[0]:
         assert torch.equal(weights[0][key], weights[1][key])
 

@@ -1,0 +1,145 @@
+"""TRPO (sb3-contrib) on the suite's MDP: hyperparameters keyed by task, seeding, batch layout, the model.
+
+``baselines/hyperparams/trpo.yml`` holds the settings, keyed by suite task with a
+``default`` entry (the 2017 runs: MLP 32 x 32, 500 steps per iteration, 20
+iterations, step size 0.01, discount 1). :func:`make_model` builds the model that
+training and checkpoint loading share; :func:`train` trains one policy for one
+pinch point.
+"""
+
+from __future__ import annotations
+
+import copy
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from sb3_contrib import TRPO
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from benchmark.core.errors import InvalidInput, unknown_choice
+from benchmark.envs import suite
+from benchmark.envs.gym_adapter import CuttingEnv
+from benchmark.tasks.episode import CuttingTask
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "trpo.yml"
+HYPERPARAM_KEYS = ("net_arch", "activation", "n_steps", "n_envs", "iterations", "target_kl", "gamma", "gae_lambda",
+                   "learning_rate", "n_critic_updates", "batch_size", "cg_max_steps", "cg_damping",
+                   "line_search_max_iter", "line_search_shrinking_factor", "normalize_advantage")
+ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
+MAX_LAYERS, MAX_WIDTH = 8, 1024  # net_arch bounds: a tampered setting cannot make the fresh model huge
+MAX_ENVS = 16  # environments per batch in `n_envs: episodes` mode (short episodes: several per environment)
+
+
+def load_hyperparams(task_name: str, path: str | Path | None = None, overrides: dict | None = None) -> dict:
+    """The resolved TRPO settings of a task: ``default`` <- the task's entry <- ``overrides``."""
+    path = Path(path) if path is not None else HYPERPARAMS
+    try:
+        table = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise InvalidInput(f"cannot read hyperparameter file {str(path)!r} ({err}); valid: a YAML file "
+                           "keyed by task with a `default` entry") from None
+    if not isinstance(table, dict) or not isinstance(table.get("default"), dict):
+        raise InvalidInput(f"hyperparameter file {str(path)!r} has no `default` entry; valid: a YAML mapping "
+                           "task -> settings with a `default` entry")
+    params = {**table["default"], **(table.get(task_name) or {}), **(overrides or {})}
+    return check_hyperparams(params, f"hyperparameters of {task_name!r}", f"set them in {str(path)!r}")
+
+
+def check_hyperparams(params: dict, what: str = "hyperparameters", fix: str = "set every key") -> dict:
+    """``params`` when it is a complete, valid set of TRPO settings, else InvalidInput (one line).
+
+    ``what`` and ``fix`` name the settings' source and the remedy in the message about missing keys.
+    """
+    for key in params:
+        if key not in HYPERPARAM_KEYS:
+            raise unknown_choice("TRPO hyperparameter", key, HYPERPARAM_KEYS)
+    missing = [k for k in HYPERPARAM_KEYS if k not in params]
+    if missing:
+        raise InvalidInput(f"{what} lack {', '.join(missing)}; valid: {fix}")
+    arch = params["net_arch"]
+    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS and all(
+            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_WIDTH for n in arch)):
+        raise InvalidInput(f"invalid net_arch {arch!r}; valid: a list of 1 to {MAX_LAYERS} layer widths "
+                           f"in 1..{MAX_WIDTH}")
+    if params["activation"] not in ACTIVATIONS:
+        raise unknown_choice("activation", params["activation"], ACTIVATIONS)
+    n_steps, n_envs = params["n_steps"], params["n_envs"]
+    split = isinstance(n_envs, int) and not isinstance(n_envs, bool) and n_envs >= 1
+    if not (isinstance(n_steps, int) and n_steps >= 2 and (n_envs == "episodes" or (
+            split and n_steps % n_envs == 0 and n_steps // n_envs >= 2))):
+        raise InvalidInput(f"invalid n_steps {n_steps!r} / n_envs {n_envs!r}; valid: n_steps an integer >= 2, "
+                           "n_envs 'episodes' or an integer dividing n_steps")
+    if not isinstance(params["iterations"], int) or params["iterations"] < 1:
+        raise InvalidInput(f"invalid iterations {params['iterations']!r}; valid: integers >= 1")
+    return params
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch (one thread: the nets are tiny and workers share the cores)."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)
+
+
+def batch_layout(params: dict, episode_steps: int) -> tuple[int, int]:
+    """(n_envs, steps per environment) of one iteration's batch of about ``params["n_steps"]`` steps.
+
+    ``n_envs: episodes`` fills the batch with round(n_steps / episode_steps)
+    whole episodes (episodes have a fixed length, the task's schedule), one or
+    more per environment and at most :data:`MAX_ENVS` environments, so that no
+    episode is cut at the batch's end and bootstrapped by the value function;
+    an integer splits exactly ``n_steps`` over that many environments.
+    """
+    if params["n_envs"] != "episodes":
+        return params["n_envs"], params["n_steps"] // params["n_envs"]
+    episodes = max(1, round(params["n_steps"] / episode_steps))
+    per_env = -(-episodes // MAX_ENVS)
+    return max(1, round(episodes / per_env)), per_env * episode_steps
+
+
+def _closest_divisor(n: int, target: int) -> int:
+    divisors = [d for d in range(1, n + 1) if n % d == 0]
+    return min(divisors, key=lambda d: (abs(d - target), d))
+
+
+def env_factory(task: CuttingTask, backend, point: tuple[float, float], action: str, seed: int):
+    """A gymnasium environment factory (for a DummyVecEnv) of ``task`` pinched at ``point``."""
+    return lambda: CuttingEnv(suite.make_environment(task, backend, pinch_point=point, action=action, random=seed))
+
+
+def make_model(env: DummyVecEnv, per_env: int, params: dict, seed: int) -> TRPO:
+    """A fresh TRPO model on ``env``, ``per_env`` steps per environment in a batch (``params``: load_hyperparams()).
+
+    Training and checkpoint loading both build their model here, so a checkpoint's
+    weights fit the network its settings describe.
+    """
+    batch = env.num_envs * per_env
+    return TRPO(
+        "MlpPolicy", env, n_steps=per_env, batch_size=_closest_divisor(batch, params["batch_size"]),
+        gamma=params["gamma"], gae_lambda=params["gae_lambda"], target_kl=params["target_kl"],
+        learning_rate=params["learning_rate"], n_critic_updates=params["n_critic_updates"],
+        cg_max_steps=params["cg_max_steps"], cg_damping=params["cg_damping"],
+        line_search_max_iter=params["line_search_max_iter"],
+        line_search_shrinking_factor=params["line_search_shrinking_factor"],
+        normalize_advantage=params["normalize_advantage"], seed=seed, device="cpu", verbose=0,
+        policy_kwargs={"net_arch": list(params["net_arch"]), "activation_fn": ACTIVATIONS[params["activation"]]},
+    )  # fmt: skip
+
+
+def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
+          action: str = "discrete") -> TRPO:
+    """Train one TRPO policy for ``task`` pinched at ``point`` (sim units); ``params``: load_hyperparams().
+
+    The environments of the batch run on ``backend`` and deep copies of it.
+    """
+    seed_everything(seed)
+    n_envs, per_env = batch_layout(params, len(task.schedule()))
+    backends = [backend] + [copy.deepcopy(backend) for _ in range(n_envs - 1)]
+    model = make_model(DummyVecEnv([env_factory(task, b, point, action, seed) for b in backends]), per_env,
+                       params, seed)
+    model.learn(total_timesteps=params["iterations"] * n_envs * per_env)
+    return model
