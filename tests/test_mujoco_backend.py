@@ -244,7 +244,7 @@ def test_vertex_flying_away_raises_simulation_unstable(tmp_path, monkeypatch):
 
 def test_reset_restores_an_uncut_sheet():
     backend = _settled()
-    rigid0 = backend.model.flexedge_rigid.copy()
+    rigid0 = backend.model.flexedge_rigid.astype(bool)  # uint8 before MuJoCo 3.9, bool since
     assert rigid0[backend.layout.diagonal].all()
     assert (~rigid0).sum() == 2 * 25 * 24 - 2 * 24  # the 2017 springs, less those joining two clipped vertices
     _cut_across(backend, updates=30)

@@ -70,6 +70,16 @@ class StudyArgs:
         return {} if method == "no-tension" else {"n_candidates": candidates}
 
 
+MAX_SEED = 2**31 - 1  # seeds reach numpy's legacy and torch's seeding, which take 32-bit values
+MAX_EPISODES = 100_000
+
+
+def check_at_most(name: str, value: int, high: int) -> int:
+    if value > high:
+        raise InvalidInput(f"invalid {name} {value}; valid choices: integers <= {high}")
+    return value
+
+
 def check_at_least(name: str, value: int, low: int) -> int:
     if value < low:
         raise InvalidInput(f"invalid {name} {value}; valid choices: integers >= {low}")
@@ -90,7 +100,8 @@ def check_paths_given(args: argparse.Namespace) -> None:
 def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
     """Validate the study arguments (InvalidInput before anything is written)."""
     check_paths_given(args)
-    check_at_least("--seed", args.seed, 0)
+    check_at_most("--seed", check_at_least("--seed", args.seed, 0), MAX_SEED)
+    check_at_most("--episodes", args.episodes, MAX_EPISODES)
     methods = parse_methods(args.methods)
     if "no-tension" not in methods:
         methods = ["no-tension"] + methods  # improvements need the baseline
