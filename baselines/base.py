@@ -31,9 +31,16 @@ class Policy(Protocol):
 
 
 class ScriptedPolicy:
-    """Common base: no preparation, one pinch point for the whole contour, no motion."""
+    """Common base: no preparation, one pinch point for the whole contour, no motion.
+
+    ``learned``: the method learns on the RL schedule (the halved trajectory); a scripted one
+    cuts the full trajectory under the 2017 schedule (``TaskConfig.for_method``).
+    ``limited_pinch``: its pinch moves are refused past ``SheetConfig.max_pinch_displacement``.
+    """
 
     name = "scripted"
+    learned = False
+    limited_pinch = True
 
     def __init__(self) -> None:
         self.point: tuple[float, float] | None = None

@@ -56,6 +56,7 @@ class DRL(ScriptedPolicy):
     """
 
     name = "drl"
+    learned = True
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete",
                  hyperparams: str | Path | None = None, overrides: dict | None = None):

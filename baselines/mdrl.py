@@ -101,6 +101,7 @@ class MDRL(ScriptedPolicy):
     """Multiple pinch points, DRL on the last segment (see the module docstring)."""
 
     name = "mdrl"
+    learned = True
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete", hyperparams=None,
                  overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10):

@@ -43,11 +43,19 @@ def python_update(pos, prev, fixed, alive, cut, own, rest, cfg, scissors, noise=
                 pos[v][k] = 2 * hi - pos[v][k]
     r2 = cfg.cut_radius_at**2
     for v in range(n):
-        if fixed[v] or not alive[v]:
+        if not alive[v]:
             continue
-        if scissors is not None and (pos[v][0] - scissors[0]) ** 2 + (pos[v][1] - scissors[1]) ** 2 < r2:
+        near = scissors is not None and (pos[v][0] - scissors[0]) ** 2 + (pos[v][1] - scissors[1]) ** 2 < r2
+        if near and (cfg.cut_pinned or not fixed[v]):
             cut[v] = True
             own[v][0] = own[v][1] = False
+        if fixed[v]:  # held: no springs, no gravity; with pinned_velocity the x, y Verlet step
+            if cfg.pinned_velocity:
+                vx, vy = pos[v][0] - prev[v][0], pos[v][1] - prev[v][1]
+                prev[v][:] = pos[v][:]
+                pos[v][0] += cfg.damping * vx
+                pos[v][1] += cfg.damping * vy
+            continue
         vx, vy = pos[v][0] - prev[v][0], pos[v][1] - prev[v][1]
         prev[v][:] = pos[v][:]
         pos[v][0] += cfg.damping * vx

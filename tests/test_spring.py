@@ -112,26 +112,32 @@ def test_walls_reflect():
     assert b.pos[v, 0] == pytest.approx(7.0 + 0.99 * 12.0)
 
 
-def test_kernel_matches_the_per_vertex_python_rules():
-    cfg = SheetConfig(rows=6, cols=7, noise_sigma=0.5)
+@pytest.mark.parametrize("pinned_velocity", [True, False])
+@pytest.mark.parametrize("cut_pinned", [True, False])
+def test_kernel_matches_the_per_vertex_python_rules(pinned_velocity, cut_pinned):
+    cfg = SheetConfig(rows=6, cols=7, noise_sigma=0.5, pinned_velocity=pinned_velocity, cut_pinned=cut_pinned)
     b = SpringBackend(cfg)
     b.reset(3)
     rng = np.random.default_rng(1)
     b.pos += rng.normal(0, 3, b.pos.shape)
     b.pos[b.clipped] = b.rest[b.clipped]
+    b.pinch(290.0, 242.0)
+    assert b.move_pinch(4.0, -3.0, 2.0)  # a held patch with a velocity of its own (pinned_velocity)
     ref = {k: getattr(b, k).copy() for k in ("pos", "prev", "alive", "cut", "own")}
     ref["rest"], ref["fixed"] = b._rest.copy(), b.fixed.copy()
     noise_rng = np.random.default_rng(3)
-    b.set_scissors(210.0, 338.0)
-    for _ in range(30):
+    for k in range(30):
+        scissors = (450.0, 434.0) if k < 15 else (290.0, 242.0) if k < 22 else (130.0, 50.0)  # then pinch, clips
+        b.set_scissors(*scissors)
         b.update()
         noise = noise_rng.normal(0.0, cfg.noise_sigma, b.pos.shape)
         python_update(ref["pos"], ref["prev"], ref["fixed"], ref["alive"], ref["cut"], ref["own"], ref["rest"],
-                      cfg, (210.0, 338.0), noise)
+                      cfg, scissors, noise)
     np.testing.assert_allclose(b.pos, ref["pos"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(b.own, ref["own"])
     np.testing.assert_array_equal(b.alive, ref["alive"])
     assert b.cut.any()
+    assert (b.cut & b.fixed).any() == cut_pinned  # held vertices are cut under the 2017 rule only
 
 
 def test_same_seed_same_trajectory_bit_for_bit():

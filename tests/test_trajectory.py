@@ -96,7 +96,7 @@ def assert_maps_back(segments, pts):
 
 def test_circle_splits_at_leftmost_and_rightmost():
     pts = circle(24)  # starts at the rightmost point, leftmost is index 12
-    segs = split_segments(pts, closed=True)
+    segs = split_segments(pts, closed=True, towards="+x")
     assert len(segs) == 2
     assert_towards_plus_x(segs)
     assert_maps_back(segs, pts)
@@ -112,7 +112,7 @@ def test_circle_splits_at_leftmost_and_rightmost():
 
 def test_loop_merges_pieces_around_the_start_point():
     pts = circle(24, start=np.pi / 2)  # starts at the top: rightmost index 18, leftmost index 6
-    segs = split_segments(pts, closed=True)
+    segs = split_segments(pts, closed=True, towards="+x")
     assert len(segs) == 2
     assert_towards_plus_x(segs)
     assert_maps_back(segs, pts)
@@ -122,11 +122,11 @@ def test_loop_merges_pieces_around_the_start_point():
     assert len(merged.points) == 13
     assert (segs[1].start, segs[1].stop) == (6, 18)
     # the same path treated as open is split at the start instead: three pieces
-    assert len(split_segments(pts, closed=False)) == 3
+    assert len(split_segments(pts, closed=False, towards="+x")) == 3
 
 
 def test_open_curve_right_left_right_has_three_segments():
-    segs = split_segments(ZIGZAG, closed=False)
+    segs = split_segments(ZIGZAG, closed=False, towards="+x")
     assert [(s.start, s.stop, s.reversed) for s in segs] == [(0, 2, False), (2, 4, True), (4, 6, False)]
     assert_towards_plus_x(segs)
     np.testing.assert_array_equal(segs[1].points, ZIGZAG[[4, 3, 2]])
@@ -135,22 +135,39 @@ def test_open_curve_right_left_right_has_three_segments():
 
 def test_run_of_equal_x_is_one_extremum():
     pts = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [2, 3], [2, 4], [1, 4], [0, 4]], dtype=float)
-    segs = split_segments(pts, closed=False)
+    segs = split_segments(pts, closed=False, towards="+x")
     assert [(s.start, s.stop) for s in segs] == [(0, 4), (4, 8)]  # split at the middle of the run
     plateau = np.array([[0, 0], [1, 0], [1, 1], [1, 2], [2, 2], [3, 3]], dtype=float)
-    assert len(split_segments(plateau, closed=False)) == 1
+    assert len(split_segments(plateau, closed=False, towards="+x")) == 1
 
 
 def test_constant_x_path_is_one_forward_segment():
     pts = np.array([[5, 0], [5, 1], [5, 2]], dtype=float)
-    (seg,) = split_segments(pts, closed=False)
+    (seg,) = split_segments(pts, closed=False, towards="+x")
     assert not seg.reversed and (seg.start, seg.stop) == (0, 2)
+
+
+def test_segments_run_towards_minus_x_by_default():
+    """The 2017 right-hand arm cuts every segment from an x-maximum to an x-minimum."""
+    line = np.array([[0, 0], [5, 1], [10, 2]], dtype=float)  # drawn towards +x
+    (seg,) = split_segments(line, closed=False)
+    assert seg.reversed and (seg.start, seg.stop) == (0, 2)  # start, stop: the piece in the contour's own order
+    np.testing.assert_array_equal(seg.notch, [10, 2])  # the scissors enter at the x-maximum
+    segs = split_segments(ZIGZAG, closed=False)
+    assert [s.reversed for s in segs] == [True, False, True]  # each piece the other way round from +x
+    for seg in segs:
+        assert np.all(np.diff(seg.points[:, 0]) <= 1e-9)
+    circle_segments = split_segments(circle(24), closed=True)  # starts at the rightmost point
+    for seg in circle_segments:
+        np.testing.assert_array_equal(seg.notch, circle(24)[0])  # both start at the rightmost point
+    with pytest.raises(InvalidInput, match="cut direction"):
+        split_segments(line, closed=False, towards="up")
 
 
 def test_loop_starting_in_flat_run_at_an_extremum():
     # a square, starting in the middle of its right side (x = 2): that side is the maximum
     pts = np.array([[2, 1], [2, 2], [1, 2], [0, 2], [0, 1], [0, 0], [1, 0], [2, 0], [2, 1]], dtype=float)
-    segs = split_segments(pts, closed=True)
+    segs = split_segments(pts, closed=True, towards="+x")
     assert len(segs) == 2
     assert_towards_plus_x(segs)
     assert [(s.start, s.stop) for s in segs] == [(0, 4), (4, 8)]

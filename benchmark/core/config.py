@@ -50,6 +50,8 @@ class SheetConfig:
     noise_sigma: float = 0.0  # sim units, std of per-update Gaussian process noise
     clip: str = "edges"  # "edges": first and last row (2017); "corners": four corners (seed paper)
     cut_rule: str = "owned"  # "owned": a cut vertex loses its own springs (2017); "all": every spring touching it
+    pinned_velocity: bool = True  # held vertices keep their x, y Verlet velocity, so a pinch move drifts on (2017)
+    cut_pinned: bool = True  # the scissors cut clipped and pinched vertices too (2017); False: they are uncuttable
 
     def __post_init__(self):
         for name in ("rows", "cols"):
@@ -66,6 +68,9 @@ class SheetConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise InvalidInput(f"invalid {name} {value!r}; valid choices: finite values >= 0")
+        for name in ("pinned_velocity", "cut_pinned"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidInput(f"invalid {name} {getattr(self, name)!r}; valid choices: True, False")
         if not math.isfinite(self.gravity):
             raise InvalidInput(f"invalid gravity {self.gravity!r}; valid choices: finite numbers")
 

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 
 PER_POINT = 10  # dense samples per contour point
 MAX_POINTS = 150  # bound on the scissors path after halving
+DIRECTIONS = ("-x", "+x")  # cutting direction of every segment: towards an x-minimum (2017) or an x-maximum
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -123,8 +124,8 @@ def _end_directions(x: np.ndarray) -> tuple[float, float]:
     return (float(moving[0]), float(moving[-1])) if len(moving) else (0.0, 0.0)
 
 
-def _make_segment(index: int, pts: np.ndarray, indices: np.ndarray) -> Segment:
-    backwards = bool(pts[-1, 0] < pts[0, 0])
+def _make_segment(index: int, pts: np.ndarray, indices: np.ndarray, towards: str) -> Segment:
+    backwards = bool(pts[-1, 0] > pts[0, 0]) if towards == "-x" else bool(pts[-1, 0] < pts[0, 0])
     if backwards:
         pts, indices = pts[::-1], indices[::-1]
     return Segment(
@@ -137,8 +138,8 @@ def _make_segment(index: int, pts: np.ndarray, indices: np.ndarray) -> Segment:
     )
 
 
-def split_segments(points, closed: bool) -> list[Segment]:
-    """Split a path at its local x-extrema into segments oriented towards +x.
+def split_segments(points, closed: bool, towards: str = "-x") -> list[Segment]:
+    """Split a path at its local x-extrema into segments oriented ``towards`` "-x" (2017) or "+x".
 
     Each split point belongs to both segments it separates. For a loop
     (``closed``) whose start point lies inside a monotone run of x, the piece
@@ -158,7 +159,9 @@ def split_segments(points, closed: bool) -> list[Segment]:
         if np.array_equal(pts[-1], pts[0]):
             tail = tail[:-1]
         pieces[0] = np.concatenate([tail, pieces[0]])
-    return [_make_segment(i, pts[idx], idx) for i, idx in enumerate(pieces)]
+    if towards not in DIRECTIONS:
+        raise InvalidInput(f"unknown cut direction {towards!r}; valid choices: {', '.join(DIRECTIONS)}")
+    return [_make_segment(i, pts[idx], idx, towards) for i, idx in enumerate(pieces)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,15 +190,16 @@ class Trajectory:
         return np.array([segment.notch for segment in self.segments])
 
 
-def build_trajectory(contour: Contour, max_points: int = MAX_POINTS, per_point: int = PER_POINT) -> Trajectory:
-    """Resample, halve and segment a contour (see the module docstring)."""
+def build_trajectory(contour: Contour, max_points: int | None = MAX_POINTS, per_point: int = PER_POINT,
+                     towards: str = "-x") -> Trajectory:
+    """Resample, halve (unless ``max_points`` is None) and segment a contour (see the module docstring)."""
     dense = interpolate(contour.points, per_point)
-    path = halve(dense, max_points)
+    path = dense.copy() if max_points is None else halve(dense, max_points)
     return Trajectory(
         dense=_frozen(dense),
         points=_frozen(path),
         closed=bool(contour.closed),
-        segments=tuple(split_segments(path, contour.closed)),
+        segments=tuple(split_segments(path, contour.closed, towards)),
     )
 
 

@@ -81,13 +81,14 @@ def run_unit(spec: UnitSpec) -> dict:
     # both cut the nominal task's segment order.
     train_sheet = spec.train_sheet or spec.sheet
     train_backend = make_backend(spec.backend, train_sheet)
-    train_task = ordered_task(spec.contour, train_sheet, spec.task, seed=spec.seed)
-    same = train_sheet == spec.sheet
-    backend = train_backend if same else make_backend(spec.backend, spec.sheet)
-    task = train_task if same else CuttingTask(spec.contour, spec.sheet, spec.task, seed=spec.seed,
-                                               order=train_task.order)
     policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
         else make_policy(spec.method)
+    rules = spec.task.for_method(learned=policy.learned)  # the 2017 schedule: scripted methods cut every point
+    train_task = ordered_task(spec.contour, train_sheet, rules, seed=spec.seed)
+    same = train_sheet == spec.sheet
+    backend = train_backend if same else make_backend(spec.backend, spec.sheet)
+    task = train_task if same else CuttingTask(spec.contour, spec.sheet, rules, seed=spec.seed,
+                                               order=train_task.order)
     if hasattr(policy, "run_dir") and spec.run_dir:
         policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.train_key()}"
     rows, prepare_error = [], None

@@ -151,18 +151,24 @@ class Backend(abc.ABC):
     def release(self) -> None:
         """Let go of the pinched vertices (they move freely again)."""
 
-    def move_pinch(self, dx: float, dy: float, dz: float) -> bool:
-        """Translate the pinched vertices rigidly by (dx, dy, dz) sim units.
+    def move_pinch(self, dx: float, dy: float, dz: float, limited: bool = True) -> bool:
+        """Command the pinched vertices to move rigidly by (dx, dy, dz) sim units.
 
-        Refused (returns False, nothing moves) when nothing is pinched or when the move would take
-        the total displacement's norm beyond ``config.max_pinch_displacement``.
+        With ``config.pinned_velocity`` (2017) the command first stops the patch (its previous
+        positions become its current ones) and then moves it, so the patch carries the move on
+        as velocity, decaying by ``config.damping`` per update, until the next command; a zero
+        command stops it. Without, the patch moves by exactly the command and stays.
+
+        Refused (returns False, nothing moves) when nothing is pinched or, when ``limited``, when
+        the move would take the total commanded displacement's norm beyond
+        ``config.max_pinch_displacement`` (the drift does not count).
         """
         check_move(dx, dy, dz)
         if not self.pinched.any():
             return False
         move = np.array([dx, dy, dz], dtype=np.float64)
         total = self._displacement + move
-        if np.linalg.norm(total) > self.config.max_pinch_displacement:
+        if limited and np.linalg.norm(total) > self.config.max_pinch_displacement:
             return False
         self._translate_pinch(move)
         self._displacement = total

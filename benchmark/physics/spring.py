@@ -91,8 +91,11 @@ class SpringBackend(Backend):
         self._free = (~self.fixed).astype(np.float64)
 
     def _translate_pinch(self, move: np.ndarray) -> None:
+        if self.config.pinned_velocity:  # 2017: stop the patch, then move it; the move carries on as velocity
+            self.prev[self.pinched] = self.pos[self.pinched]
+        else:
+            self.prev[self.pinched] += move
         self.pos[self.pinched] += move
-        self.prev[self.pinched] += move
 
     def set_scissors(self, x: float | None, y: float | None) -> None:
         if x is None or y is None:
@@ -110,6 +113,7 @@ class SpringBackend(Backend):
         status = spring_kernel.step(
             self.pos, self.prev, self.fixed, self._free, self.alive, self.cut, self.own, self._rest,
             self._ints, self._floats, self._scissors is not None, cfg.cut_rule == "all", noise,
+            cfg.cut_pinned, cfg.pinned_velocity,
         )  # fmt: skip
         self.updates += 1
         if status != spring_kernel.OK:

@@ -90,17 +90,32 @@ def _cut_vertex(v, own, cols, cut_all):
 
 @njit(cache=True)
 def _integrate(pos, prev, fixed, alive, cut, own, cols, damping, force_x, force_y, half_g_dt2,
-               scissors_on, sx, sy, cut_radius2, cut_all):
-    """Cut test then Verlet step of every free vertex still in the sheet."""
+               scissors_on, sx, sy, cut_radius2, cut_all, cut_pinned, pinned_velocity):
+    """Cut test then Verlet step of every vertex still in the sheet.
+
+    A held vertex (clipped or pinched) is cut only with ``cut_pinned`` and, with ``pinned_velocity``,
+    takes the Verlet step in x and y alone (no force, no gravity): it keeps the velocity a pinch
+    command gave it. A clipped vertex never moves (its previous position is its position).
+    """
     for v in range(pos.shape[0]):
-        if fixed[v] or not alive[v]:
+        if not alive[v] or (fixed[v] and not cut_pinned and not pinned_velocity):
             continue
-        if scissors_on:
+        if scissors_on and (cut_pinned or not fixed[v]):
             ex = pos[v, 0] - sx
             ey = pos[v, 1] - sy
             if ex * ex + ey * ey < cut_radius2:
                 cut[v] = True
                 _cut_vertex(v, own, cols, cut_all)
+        if fixed[v]:
+            if pinned_velocity:
+                vx = pos[v, 0] - prev[v, 0]
+                vy = pos[v, 1] - prev[v, 1]
+                prev[v, 0] = pos[v, 0]
+                prev[v, 1] = pos[v, 1]
+                prev[v, 2] = pos[v, 2]
+                pos[v, 0] += damping * vx
+                pos[v, 1] += damping * vy
+            continue
         vx = pos[v, 0] - prev[v, 0]
         vy = pos[v, 1] - prev[v, 1]
         prev[v, 0] = pos[v, 0]
@@ -129,22 +144,25 @@ def _remove_and_perturb(pos, fixed, alive, own, noise):
 
 
 @njit(cache=True)
-def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_on, cut_all, noise):
+def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_on, cut_all, noise,
+         cut_pinned=True, pinned_velocity=True):
     """Advance the mesh by one update in place; return OK or NON_FINITE.
 
     Args:
         pos, prev: (N, 3) float64, current and previous positions (sim units).
-        fixed: (N,) bool, clipped or pinched (never moved, never cut); ``free`` = 1 - fixed as float64.
+        fixed: (N,) bool, clipped or pinched (not moved by springs, no gravity); ``free`` = 1 - fixed as float64.
         alive, cut: (N,) bool, updated in place.
         own, rest: (N, 2) spring flags (updated in place) and rest lengths.
         ints: int64 [rows, cols, relax_passes].
         floats: float64 [elasticity, tear_length, damping, (Fx/2) dt^2, (Fy/2) dt^2, (g/2) dt^2,
             scissors x, scissors y, cut_radius^2, wall_lo x3, wall_hi x3].
         noise: (N, 3) float64 added to free alive vertices, or a (0, 3) array for none.
+        cut_pinned: the scissors cut held vertices too (2017).
+        pinned_velocity: held vertices keep their x, y velocity (2017).
     """
     rows, cols, passes = ints[0], ints[1], ints[2]
     relax(pos, free, own, rest, rows, cols, passes, floats[0], floats[1])
     _walls(pos, fixed, floats[9:12], floats[12:15])
     _integrate(pos, prev, fixed, alive, cut, own, cols, floats[2], floats[3], floats[4], floats[5],
-               scissors_on, floats[6], floats[7], floats[8], cut_all)
+               scissors_on, floats[6], floats[7], floats[8], cut_all, cut_pinned, pinned_velocity)
     return _remove_and_perturb(pos, fixed, alive, own, noise)

@@ -15,6 +15,7 @@ docs/episode.md.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 
@@ -24,33 +25,52 @@ from benchmark.core import geometry, metrics
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
 from benchmark.core.errors import InvalidInput
-from benchmark.core.trajectory import Trajectory, build_trajectory, reassemble_cut_path
+from benchmark.core.trajectory import DIRECTIONS, Trajectory, build_trajectory, reassemble_cut_path
 from benchmark.physics.base import Backend, clip_mask
 
 ORDER_RULES = ("best", "own")
+SCHEDULES = ("2017", "halved")
 
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """Episode rules (defaults: the 2017 RL runs, applied to every method alike).
+    """Episode rules (defaults: the 2017 study; docs/episode.md).
 
     Attributes:
-        max_points: the trajectory is halved until it has at most this many points.
-        points_per_step: trajectory points (= backend updates) per policy step.
+        max_points: the learned methods' trajectory is halved until it has at most this many points
+            (None: never halved).
+        points_per_step: trajectory points (= backend updates) per policy step of the learned methods.
         n_fiducials: fiducial vertices observed by learning policies.
         order: "best" (every segment permutation tried with no tension, best kept) or "own".
         track_cut_path: map the scissors to the material each update (needed for symdiff).
+        schedule: "2017": the scripted methods (no-tension, fixed, analytic) cut the full 10 n-point
+            trajectory, one point per step, and only the learned ones the halved one, ``points_per_step``
+            points per step; "halved": every method the learned schedule.
+        cut_direction: "-x" (2017: every segment from an x-maximum to an x-minimum) or "+x".
     """
 
-    max_points: int = 150
+    max_points: int | None = 150
     points_per_step: int = 2
     n_fiducials: int = 12
     order: str = "best"
     track_cut_path: bool = True
+    schedule: str = "2017"
+    cut_direction: str = "-x"
 
     def __post_init__(self):
         if self.order not in ORDER_RULES:
             raise InvalidInput(f"unknown segment order rule {self.order!r}; valid choices: {', '.join(ORDER_RULES)}")
+        if self.schedule not in SCHEDULES:
+            raise InvalidInput(f"unknown schedule {self.schedule!r}; valid choices: {', '.join(SCHEDULES)}")
+        if self.cut_direction not in DIRECTIONS:
+            raise InvalidInput(f"unknown cut direction {self.cut_direction!r}; valid choices: {', '.join(DIRECTIONS)}")
+
+    def for_method(self, learned: bool) -> TaskConfig:
+        """The rules a method's episodes follow: a scripted method under the 2017 schedule cuts the full
+        trajectory, one point per step; a learned one (or any under "halved") keeps these settings."""
+        if learned or self.schedule == "halved":
+            return self
+        return dataclasses.replace(self, max_points=None, points_per_step=1)
 
 
 @dataclass(frozen=True)
@@ -154,7 +174,8 @@ class CuttingTask:
         self.config = config or SheetConfig()
         self.task_config = task_config or TaskConfig()
         self.seed = seed
-        self.trajectory: Trajectory = build_trajectory(contour, max_points=self.task_config.max_points)
+        self.trajectory: Trajectory = build_trajectory(contour, max_points=self.task_config.max_points,
+                                                       towards=self.task_config.cut_direction)
         self.n_segments = len(self.trajectory.segments)
         if order is None and (self.task_config.order == "own" or self.n_segments == 1):
             order = tuple(range(self.n_segments))
@@ -230,6 +251,7 @@ class Episode:
         self.task = task
         self.backend = backend
         self.track = task.task_config.track_cut_path if track_cut_path is None else track_cut_path
+        self.limited = True  # pinch moves past config.max_pinch_displacement are refused (run() asks the policy)
         self.steps = task.schedule()
         positions = [s.segment_position for s in self.steps]
         self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
@@ -304,7 +326,9 @@ class Episode:
         action = np.asarray(action, dtype=float).reshape(-1)
         if action.shape != (3,) or not np.all(np.isfinite(action)):
             raise InvalidInput(f"invalid action {action.tolist()!r}; valid: 3 finite numbers (dx, dy, dz)")
-        if self._pinch is not None and np.any(action) and not self.backend.move_pinch(*action):
+        # Every step commands the pinch, a zero move included: under the 2017 rule a command first stops
+        # the drift of the previous one (docs/simulator.md, "Tensioning arm").
+        if self._pinch is not None and not self.backend.move_pinch(*action, limited=self.limited):
             self.refused += 1
         step = self.steps[self.t]
         path = self._paths.setdefault(step.segment_index, [])
@@ -345,6 +369,9 @@ class Episode:
         ("end"); recordings and videos (:mod:`benchmark.media`) hook in this way.
         """
         provider = None if policy is None else policy.pinch_point
+        self.limited = getattr(policy, "limited_pinch", True)
+        if hasattr(policy, "start_episode"):
+            policy.start_episode(seed)  # e.g. seed the sampler of a stochastic policy
         obs = self.reset(seed, pinch_point=provider)
         if observer is not None:
             observer(self, "reset")

@@ -33,7 +33,7 @@ def check_searchable(contour: Contour, task_config: TaskConfig) -> None:
     """InvalidInput when the permutation search of ``contour`` would take too long (n! episodes)."""
     if task_config.order != "best":
         return
-    n = build_trajectory(contour, max_points=task_config.max_points).n_segments
+    n = build_trajectory(contour, max_points=task_config.max_points, towards=task_config.cut_direction).n_segments
     if n > MAX_SEARCH_SEGMENTS:
         raise InvalidInput(f"contour {contour.id} has {n} segments: the segment-order search would cut {n}! orders; "
                            f"valid: contours of at most {MAX_SEARCH_SEGMENTS} segments, or --order own")
@@ -43,8 +43,16 @@ def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConf
                     backend_factory: BackendFactory = REFERENCE_BACKEND) -> tuple[int, ...]:
     """The best no-tension cutting order of ``contour`` on ``backend_factory(config without noise)``.
 
+    The search cuts with the no-tension method's own rules (``task_config.for_method(learned=False)``), so
+    every method of a contour cuts the same order. Should the learned methods' halved path split into
+    another number of segments (an imported contour), their order is searched on their own path.
     Cached per (contour, noise-free sheet, task rules, factory) for the life of the process.
     """
+    scripted = task_config.for_method(learned=False)
+    if scripted != task_config:
+        n_scripted = CuttingTask(contour, config, scripted).n_segments
+        if n_scripted == CuttingTask(contour, config, task_config).n_segments:
+            return reference_order(contour, config, scripted, backend_factory)
     check_searchable(contour, task_config)
     reference = config.replace(noise_sigma=0.0)
     key = (contour.id, contour.closed, contour.points.tobytes(), reference, task_config, backend_factory)
