@@ -10,6 +10,7 @@ METHODS = {
     "no-tension": ("baselines.no_tension", "NoTension"),
     "fixed": ("baselines.fixed", "Fixed"),
     "analytic": ("baselines.analytic", "Analytic"),
+    "analytic-search": ("baselines.analytic", "AnalyticSearch"),
     "drl": ("baselines.drl", "DRL"),
     "mdrl": ("baselines.mdrl", "MDRL"),
 }

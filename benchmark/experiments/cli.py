@@ -49,6 +49,8 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--episodes", type=int, default=episodes, help="test episodes per shape and method")
     parser.add_argument("--seed", type=int, default=0, help="base seed: episode e uses seed + e")
     parser.add_argument("--candidates", type=int, default=30, help="candidate pinch points of fixed/analytic/drl")
+    parser.add_argument("--analytic-pinch", default="300,300", metavar="X,Y",
+                        help="pinch point of the 2017 analytic method, sim units (default 300,300)")
     parser.add_argument("--contours", default=None, help="contour JSON file (project schema or 2017 design grid)")
     parser.add_argument("--workers", type=int, default=workers, 
                         help=f"processes to spread units over (default {workers})")
@@ -64,10 +66,15 @@ class StudyArgs:
     methods: list[str]
     contours: dict[int, Contour]
     shapes: list[int]
+    analytic_pinch: tuple[float, float] = (300.0, 300.0)
 
     def method_kwargs(self, method: str, candidates: int) -> dict:
         """The keyword arguments of a method's policy in a study unit."""
-        return {} if method == "no-tension" else {"n_candidates": candidates}
+        if method == "no-tension":
+            return {}
+        if method == "analytic":
+            return {"pinch": list(self.analytic_pinch)}
+        return {"n_candidates": candidates}
 
 
 MAX_SEED = 2**31 - 1  # seeds reach numpy's legacy and torch's seeding, which take 32-bit values
@@ -109,7 +116,20 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
     shapes = parse_shapes(args.shapes, contours)
     for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates)):
         check_at_least(name, value, 1)
-    return StudyArgs(methods, contours, shapes)
+    return StudyArgs(methods, contours, shapes, parse_point(getattr(args, "analytic_pinch", "300,300"),
+                                                            "--analytic-pinch"))
+
+
+def parse_point(text: str, flag: str) -> tuple[float, float]:
+    """'X,Y' in sim units on the sheet -> (x, y); InvalidInput otherwise."""
+    try:
+        x, y = (float(v) for v in str(text).split(","))
+    except ValueError:
+        raise InvalidInput(f"invalid {flag} {text!r}; valid: X,Y in sim units, e.g. 300,300") from None
+    low, high = SheetConfig().sheet_min, SheetConfig().sheet_max
+    if not (low <= x <= high and low <= y <= high):
+        raise InvalidInput(f"invalid {flag} {text!r}; valid: X,Y in [{low:g}, {high:g}] sim units")
+    return x, y
 
 
 def parse_size(text: str) -> tuple[int, int]:
