@@ -15,10 +15,18 @@ passive edge force) from the solver; per-edge, the rest of the flex is
 untouched. Rule "all" removes every edge touching a cut vertex, rule "owned"
 (the 2017 default) only the edges the vertex owns, i.e. those to neighbours
 with a lower row-major index. A triangle that lost an edge is collapsed onto
-one vertex in ``flex_elem`` so that no cut part of the mesh is drawn. A vertex
-is alive while it is uncut and keeps at least one edge; dead vertices carry
-their own weight (``xfrc_applied``), like the 2017 code's removed vertices that
-are no longer integrated.
+one vertex in ``flex_elem`` so that no cut part of the mesh is drawn. With
+``config.cut_pinned`` (2017) the scissors also cut clipped and pinched vertices.
+
+Removal follows the `spring` rule exactly: at the end of each update a vertex
+that owns no intact spring any more is removed (vertex (0, 0), which owns
+none, at the first update), whatever its connectivity in MuJoCo; removed free
+vertices carry their own weight (``xfrc_applied``), like the 2017 code's
+removed vertices that are no longer integrated.
+
+Pinch drift: with ``config.pinned_velocity`` (2017) a pinch command gives the
+mocap a velocity equal to the move in x, y, which each update carries on,
+decaying by ``config.damping``, until the next command.
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from benchmark.core.config import SheetConfig
 from benchmark.core.errors import InvalidInput, SimulationUnstable
 
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
-from .mujoco_layout import SheetLayout, build_layout
+from .mujoco_layout import SheetLayout, build_layout, owned_springs
 from .mujoco_model import SCALE, MujocoOptions, compile_model
 
 _MODEL_CACHE: dict[tuple[SheetConfig, MujocoOptions], tuple[mujoco.MjModel, SheetLayout]] = {}
@@ -49,6 +57,15 @@ def _compiled(config: SheetConfig, options: MujocoOptions) -> tuple[mujoco.MjMod
         model = compile_model(config, options)
         _MODEL_CACHE[key] = (model, build_layout(model, config))
     return _MODEL_CACHE[key]
+
+
+def removal(alive: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """(N,) bool, the alive vertices that the `spring` rule removes: those owning no spring (``own`` (N, 2)).
+
+    The rule of ``spring_kernel._remove_and_perturb``; a cut vertex has lost its owned springs under either
+    cut rule, so it is removed by the same test.
+    """
+    return alive & ~own.any(axis=1)
 
 
 class MujocoBackend(Backend):
@@ -78,6 +95,7 @@ class MujocoBackend(Backend):
         lo = np.asarray(self.config.wall_lo) - self.config.span
         hi = np.asarray(self.config.wall_hi) + self.config.span
         self._bounds = (lo, hi)
+        self._pinch_velocity = np.zeros(3)  # sim units per update, the drift of the pinch (2017 rule)
         self.reset(0)
 
     # -- lifecycle -----------------------------------------------------------------
@@ -92,6 +110,7 @@ class MujocoBackend(Backend):
         self.updates = 0
         self._rng = np.random.default_rng(seed)
         self._apply_edges()
+        self._apply_alive()
         self.set_scissors(None, None)
         mujoco.mj_forward(m, d)
 
@@ -102,7 +121,7 @@ class MujocoBackend(Backend):
         state = np.empty(mujoco.mj_stateSize(self.model, _STATE_SPEC))
         mujoco.mj_getState(self.model, self.data, state, _STATE_SPEC)
         snap = {name: getattr(self, name).copy() for name in _FLAGS}
-        snap.update(state=state, updates=self.updates)
+        snap.update(state=state, updates=self.updates, pinch_velocity=self._pinch_velocity.copy())
         return snap
 
     def _restore(self, snap: dict) -> None:
@@ -110,7 +129,9 @@ class MujocoBackend(Backend):
         for name in _FLAGS:
             setattr(self, name, snap[name].copy())
         self.updates = int(snap["updates"])
+        self._pinch_velocity = snap["pinch_velocity"].copy()
         self._apply_edges()
+        self._apply_alive()
 
     # -- geometry --------------------------------------------------------------------
     def positions(self) -> np.ndarray:
@@ -153,9 +174,23 @@ class MujocoBackend(Backend):
         self.model.site_rgba[self.layout.pinch_site, 3] = 0.0
         self.pinched = np.zeros(self.config.n_vertices, dtype=bool)
         self._displacement = np.zeros(3)
+        self._pinch_velocity = np.zeros(3)
 
     def _translate_pinch(self, move: np.ndarray) -> None:
+        """Move the mocap by the command; with ``pinned_velocity`` the command becomes its x, y velocity.
+
+        As on `spring` (previous position := current, then move): the drift of an earlier command stops,
+        and this one carries on, ``damping * velocity`` per update (see :meth:`_drift`). No drift in z.
+        """
+        if self.config.pinned_velocity:
+            self._pinch_velocity = np.array([move[0], move[1], 0.0])
         self.data.mocap_pos[self.layout.pinch_mocap] += move * SCALE
+
+    def _drift(self) -> None:
+        """Carry the pinch's velocity on: the `spring` Verlet step of a pinned vertex (x, y only)."""
+        if self._pinch_velocity.any():
+            self._pinch_velocity *= self.config.damping
+            self.data.mocap_pos[self.layout.pinch_mocap] += self._pinch_velocity * SCALE
 
     def set_scissors(self, x: float | None, y: float | None) -> None:
         rgba = self.model.site_rgba[self.layout.scissors_site]
@@ -172,26 +207,36 @@ class MujocoBackend(Backend):
         rgba[:] = self._rgba0
 
     def update(self) -> None:
-        """One update: scissors cut, ``substeps`` MuJoCo steps (config.dt in all), noise, tearing, checks."""
+        """One update: scissors cut, pinch drift, ``substeps`` MuJoCo steps (config.dt in all), noise, tearing,
+        removal, checks."""
         cfg = self.config
         if self._scissors is not None:
             self._cut_at(*self._scissors)
+        self._drift()
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
         self.updates += 1
         if cfg.noise_sigma > 0:
             noise = self._rng.normal(0.0, cfg.noise_sigma, (cfg.n_vertices, 3))
             shaken = self.alive & ~self.clipped & ~self.pinched
             self.data.qpos[self._free_dofs(shaken)] += noise[shaken] * SCALE
-        self._tear()
-        self._check()
+        pos = self.positions()  # tearing, removal and the checks leave the positions as they are
+        self._tear(pos)
+        self._remove()
+        self._check(pos)
 
     def _cut_at(self, x: float, y: float) -> None:
-        """Cut every alive, unheld vertex whose current xy lies within the cut radius of (x, y)."""
+        """Cut every alive vertex whose current xy lies within the cut radius of (x, y); held ones
+        (clipped, pinched) only with ``config.cut_pinned``. A cut pinched vertex stays held by the pinch."""
         pos = self.positions()
         d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
-        hit = (d2 < self.config.cut_radius_at**2) & self.alive & ~self.clipped & ~self.pinched
-        if not hit.any():
-            return
+        hit = (d2 < self.config.cut_radius_at**2) & self.alive
+        if not self.config.cut_pinned:
+            hit &= ~self.clipped & ~self.pinched
+        if hit.any():
+            self._cut(hit)
+
+    def _cut(self, hit: np.ndarray) -> None:
+        """Mark the (N,) ``hit`` vertices cut and remove their springs under ``config.cut_rule``."""
         self.cut |= hit
         edges = self.layout.edges
         if self.config.cut_rule == "all":
@@ -201,9 +246,8 @@ class MujocoBackend(Backend):
         self.intact &= ~(lost & ~self.layout.diagonal)
         self._apply_edges()
 
-    def _tear(self) -> None:
-        """Remove edges stretched beyond the tear length (the 2017 springs' rule)."""
-        pos = self.positions()
+    def _tear(self, pos: np.ndarray) -> None:
+        """Remove edges stretched beyond the tear length (the 2017 springs' rule); ``pos`` (N, 3) sim units."""
         edges = self.layout.edges
         length = np.linalg.norm(pos[edges[:, 0]] - pos[edges[:, 1]], axis=1)
         torn = self.intact & ~self.layout.diagonal & (length > self.config.tear_length_at)
@@ -211,8 +255,26 @@ class MujocoBackend(Backend):
             self.intact &= ~torn
             self._apply_edges()
 
+    def _remove(self) -> None:
+        """Remove every alive vertex that owns no intact spring (the `spring` rule, step 4 of an update)."""
+        died = removal(self.alive, owned_springs(self.layout, self.intact))
+        if died.any():
+            self.alive &= ~died
+            self._apply_alive(died)
+
+    def _apply_alive(self, died: np.ndarray | None = None) -> None:
+        """Removed free vertices carry their own weight; those that just ``died`` stop (velocity zeroed)."""
+        lay = self.layout
+        dead_free = ~self.alive & lay.free
+        self.data.xfrc_applied[:, 2] = 0.0
+        self.data.xfrc_applied[lay.body[dead_free], 2] = self._weight[dead_free]
+        if died is not None:
+            died_free = died & lay.free
+            if died_free.any():
+                self.data.qvel[self._free_dofs(died_free)] = 0.0
+
     def _apply_edges(self) -> None:
-        """Push the intact-spring mask into the model: constraints, drawn triangles, alive vertices.
+        """Push the intact-spring mask into the model: constraints and drawn triangles.
 
         A diagonal counts as intact while the four springs of its cell are, so a triangle is drawn
         exactly while its whole cell is uncut.
@@ -224,23 +286,13 @@ class MujocoBackend(Backend):
         elem = lay.elem_verts.copy()
         elem[broken] = elem[broken, :1]  # collapse onto the first vertex: zero area, not drawn
         m.flex_elem[lay.elem_adr : lay.elem_adr + elem.size] = elem.ravel()
-        degree = np.bincount(lay.edges[self.intact & ~lay.diagonal].ravel(), minlength=self.config.n_vertices)
-        died = self.alive & (self.cut | (degree == 0))
-        self.alive &= ~died
-        dead_free = ~self.alive & lay.free
-        self.data.xfrc_applied[:, 2] = 0.0
-        self.data.xfrc_applied[lay.body[dead_free], 2] = self._weight[dead_free]
-        died_free = died & lay.free
-        if died_free.any():
-            self.data.qvel[self._free_dofs(died_free)] = 0.0
 
-    def _check(self) -> None:
+    def _check(self, pos: np.ndarray) -> None:
         """Raise SimulationUnstable on a MuJoCo warning, a non-finite state or a vertex that flew away."""
         warned = [f"{_WARNING_NAMES[i]} x{w.number}" for i, w in enumerate(self.data.warning) if w.number > 0]
         where = f"mujoco backend unstable at update {self.updates}"
         if warned:
             raise SimulationUnstable(f"{where}: MuJoCo warning {', '.join(warned)}")
-        pos = self.positions()
         if not np.isfinite(pos).all():
             raise SimulationUnstable(f"{where}: non-finite vertex positions")
         lo, hi = self._bounds

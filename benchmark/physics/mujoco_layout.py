@@ -32,6 +32,8 @@ class SheetLayout:
         base: (N, 3) float64, sim units, position of each vertex at qpos = 0 (the rest grid).
         edges: (E, 2) sheet vertices of each flex edge, in flex edge order.
         edge_owner: (E,) the endpoint with the larger row-major index ("owns" the edge, as in the 2017 mesh).
+        own_edge: (N, 2) edge id of the spring each vertex owns, -1 where it owns none: column 0 to the
+            previous row (the `spring` backend's slot 0), column 1 to the previous column (slot 1).
         diagonal: (E,) bool, the edge is a cell diagonal that flexcomp's triangulation adds; the 2017 mesh
             has no such spring, so diagonals carry no constraint (the others are the 2017 springs).
         diagonal_ids: (D,) edge ids of the diagonals.
@@ -49,6 +51,7 @@ class SheetLayout:
     base: np.ndarray
     edges: np.ndarray
     edge_owner: np.ndarray
+    own_edge: np.ndarray
     diagonal: np.ndarray
     diagonal_ids: np.ndarray
     diagonal_cell: np.ndarray
@@ -83,6 +86,22 @@ def _flex_vertex_of_sheet(model: mujoco.MjModel, config: SheetConfig, flex: int)
     if num != config.n_vertices or len(np.unique(sheet)) != num:
         raise RuntimeError("flexcomp grid does not match the sheet's rest grid")
     return order
+
+
+def owned_springs(layout: SheetLayout, intact: np.ndarray) -> np.ndarray:
+    """(N, 2) bool, the springs each vertex still owns (the `spring` backend's ``own``) from an (E,) intact mask."""
+    has = layout.own_edge >= 0
+    return has & intact[np.where(has, layout.own_edge, 0)]
+
+
+def _own_edges(edges: np.ndarray, diagonal: np.ndarray, n: int, cols: int) -> np.ndarray:
+    """(N, 2) edge id of each vertex's slot-0 (previous row) and slot-1 (previous column) spring, -1 if none."""
+    own_edge = np.full((n, 2), -1, dtype=int)
+    springs = np.flatnonzero(~diagonal)
+    owner = edges[springs].max(axis=1)
+    slot = (edges[springs].min(axis=1) // cols == owner // cols).astype(int)  # same row: the left spring
+    own_edge[owner, slot] = springs
+    return own_edge
 
 
 def _diagonal_cells(edges: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,7 +157,8 @@ def build_layout(model: mujoco.MjModel, config: SheetConfig) -> SheetLayout:
     elem_edges = model.flex_elemedge[edgeadr : edgeadr + 3 * tnum].reshape(tnum, 3).copy()
     return SheetLayout(
         flex_vert=flex_vert, body=body, free=free, qpos_index=qpos_index, base=base,
-        edges=edges, edge_owner=edges.max(axis=1), diagonal=diagonal, diagonal_ids=diagonal_ids,
+        edges=edges, edge_owner=edges.max(axis=1), own_edge=_own_edges(edges, diagonal, n, config.cols),
+        diagonal=diagonal, diagonal_ids=diagonal_ids,
         diagonal_cell=diagonal_cell, elem_edges=elem_edges, elem_verts=elem_verts,
         pinch_eq=pinch_eq, vertex_mass=np.where(free, model.body_mass[body], 0.0),
         edge_adr=int(eadr), elem_adr=int(dataadr),
