@@ -9,7 +9,8 @@ built from the task's environment and the stored settings
 (:func:`baselines.trpo.make_model`, as training builds it) and the weights loaded
 into it, strictly. Members are read with size caps. The sb3 zips of earlier runs
 (format ``baselines.drl/1``) load the same way: their pickled ``data`` and other
-members are never read.
+members are never read. Checkpoints written before the ``baseline`` setting existed
+were trained with a fitted critic and are read as ``baseline: critic``.
 """
 
 from __future__ import annotations
@@ -110,13 +111,20 @@ def _check_meta(meta) -> None:
     check_hyperparams(meta["hyperparams"], "stored hyperparameters", "a complete set")
 
 
+def _upgrade(meta):
+    """Metadata of earlier checkpoints in today's terms: no ``baseline`` setting means a fitted critic (it was)."""
+    if isinstance(meta, dict) and isinstance(meta.get("hyperparams"), dict):
+        meta["hyperparams"].setdefault("baseline", "critic")
+    return meta
+
+
 def read_meta(path: str | Path) -> dict:
     """The checked ``drl_meta.json`` of a checkpoint (plain JSON, nothing else is read); InvalidInput (one line)."""
     path = Path(path)
     if not path.is_file():
         raise _refuse(path, "not found")
     try:
-        meta = json.loads(_read_member(path, META_NAME, MAX_META_BYTES))
+        meta = _upgrade(json.loads(_read_member(path, META_NAME, MAX_META_BYTES)))
         _check_meta(meta)
     except Exception as err:  # noqa: BLE001 - any failure to read a user's file is that file's fault
         raise _refuse(path, f"is unreadable ({_reason(err)})") from None
@@ -137,10 +145,18 @@ def check_task(path: str | Path, meta: dict, task: CuttingTask, expect: dict | N
                       "a checkpoint of the same task and task seed")
     if expect is not None:
         expect = json.loads(json.dumps(expect))
-        for key in sorted((set(meta) | set(expect)) - {"format", "train_s"}):
-            if meta.get(key) != expect.get(key):
-                raise _refuse(Path(path), f"was trained with {key} {meta.get(key)!r}, not the expected "
-                              f"{expect.get(key)!r}", "a checkpoint of the same settings")
+        stored, wanted = _flat(meta), _flat(expect)
+        for key in sorted((set(stored) | set(wanted)) - {"format", "train_s"}):
+            if stored.get(key) != wanted.get(key):
+                raise _refuse(Path(path), f"was trained with {key} {stored.get(key)!r}, not the expected "
+                              f"{wanted.get(key)!r}", "a checkpoint of the same settings")
+
+
+def _flat(meta: dict) -> dict:
+    """``meta`` with its hyperparameters as keys of their own (``hyperparams.baseline``): refusals name the setting."""
+    params = meta.get("hyperparams")
+    flat = {k: v for k, v in meta.items() if k != "hyperparams" or not isinstance(params, dict)}
+    return {**flat, **({f"hyperparams.{k}": v for k, v in params.items()} if isinstance(params, dict) else {})}
 
 
 def read_weights(path: str | Path) -> dict[str, torch.Tensor]:
@@ -181,6 +197,8 @@ def load_checkpoint(path: str | Path, task: CuttingTask, backend, expect: dict |
         env = DummyVecEnv([env_factory(task, backend, point, meta["action"], meta["seed"])])
         model = make_model(env, len(task.schedule()), meta["hyperparams"], meta["seed"])
         model.policy.load_state_dict(state, strict=True)
+        if meta["hyperparams"]["baseline"] == "zero" and any(p.any() for p in model.policy.value_net.parameters()):
+            raise ValueError("a zero baseline with a non-zero value head")
     except Exception as err:  # noqa: BLE001
         raise _refuse(path, f"does not fit its settings ({_reason(err)})") from None
     return model, meta

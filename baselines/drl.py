@@ -2,18 +2,22 @@
 
 ``prepare(task, backend)`` samples the candidates as the fixed baseline does
 (``sample_candidates``, ``n_candidates`` of them), trains a TRPO policy
-(sb3-contrib) on the suite's MDP for each, scores each with one deterministic
-evaluation episode and keeps the best. With ``run_dir`` set (the runner sets
-it), every candidate's checkpoint, ``best.zip`` and ``config.json`` (args,
-command, hyperparameters, per-candidate scores) are written there, and a rerun
-loads the checkpoints it finds instead of training again.
+(sb3-contrib) on the suite's MDP for each, scores each with one evaluation
+episode (rolled out as the test episodes are) and keeps the best. With
+``run_dir`` set (the runner sets it), every candidate's checkpoint, ``best.zip``
+and ``config.json`` (args, command, hyperparameters, per-candidate scores) are
+written there, and a rerun loads the checkpoints it finds instead of training again.
 
 Checkpoints are stored and loaded without unpickling anything (:mod:`baselines.checkpoints`).
 TRPO's settings and training live in :mod:`baselines.trpo`.
 
 The trained policy acts through the common interface: ``act`` maps the
 observation's RL state (:func:`benchmark.envs.gym_adapter.state_vector`) through the sb3
-policy to a one-unit pinch move.
+policy to a one-unit pinch move. As in the 2017 study (rllab) the move is sampled from
+the policy's action distribution (categorical; diagonal Gaussian for the continuous
+variant), with a sampler seeded per episode by :meth:`DRL.start_episode` (which
+``Episode.run`` calls) from the policy's training seed and the episode seed: the same
+seed replays the same episode. ``greedy=True`` takes the most likely action instead.
 """
 
 from __future__ import annotations
@@ -53,21 +57,26 @@ class DRL(ScriptedPolicy):
         action: "discrete" (the 2017 action set) or "continuous" (planar move).
         hyperparams: YAML file of TRPO settings (default: baselines/hyperparams/trpo.yml).
         overrides: settings that override the file's (e.g. {"iterations": 2} for a smoke test).
+        greedy: act with the most likely action (argmax / the Gaussian's mean) instead of sampling one;
+            the evaluation episodes that pick the candidate are rolled out the same way.
     """
 
     name = "drl"
     learned = True
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete",
-                 hyperparams: str | Path | None = None, overrides: dict | None = None):
+                 hyperparams: str | Path | None = None, overrides: dict | None = None, greedy: bool = False):
         super().__init__()
         if action not in ACTIONS:
             raise unknown_choice("action", action, ACTIONS)
         if not isinstance(n_candidates, int) or n_candidates < 1:
             raise InvalidInput(f"invalid n_candidates {n_candidates!r}; valid: integers >= 1")
+        if not isinstance(greedy, bool):
+            raise InvalidInput(f"invalid greedy {greedy!r}; valid: true or false")
         self.n_candidates = n_candidates
         self.seed = seed
         self.action = action
+        self.greedy = greedy
         self.hyperparams = hyperparams
         self.overrides = dict(overrides or {})
         load_hyperparams("default", hyperparams, self.overrides)  # a bad file or setting fails before any training
@@ -77,6 +86,7 @@ class DRL(ScriptedPolicy):
         self.checkpoint: Path | None = None  # set by DRL.load: the weights are loaded by prepare(task, backend)
         self.candidates: list[dict] = []
         self._loaded = False
+        self._sampler: torch.Generator | None = None  # this episode's action sampler (start_episode)
 
     # -- policy interface ------------------------------------------------------------------
     def prepare(self, task: CuttingTask, backend) -> None:
@@ -135,7 +145,7 @@ class DRL(ScriptedPolicy):
             return
         write_json_atomic(Path(self.run_dir) / "config.json", {
             "method": self.name, "command": command_line(),
-            "args": {"n_candidates": self.n_candidates, "seed": self.seed, "action": self.action,
+            "args": {"n_candidates": self.n_candidates, "seed": self.seed, "action": self.action, "greedy": self.greedy,
                      "hyperparams": str(self.hyperparams or HYPERPARAMS), "overrides": self.overrides},
             "hyperparams": params, "candidates": self.candidates, "best": best,
             "versions": {"torch": torch.__version__, "sb3_contrib": package_version("sb3_contrib"),
@@ -145,19 +155,49 @@ class DRL(ScriptedPolicy):
     def pinch_point(self, segment_position: int) -> tuple[float, float] | None:
         return self.point
 
+    def start_episode(self, seed: int | None) -> None:
+        """Seed the action sampler from (training seed, episode ``seed``); None: fresh entropy, as the backend."""
+        entropy = None if seed is None else [int(self.meta.get("seed", self.seed)), int(seed)]
+        state = np.random.SeedSequence(entropy).generate_state(1, np.uint64)[0]
+        self._sampler = torch.Generator().manual_seed(int(state))
+
     def act(self, observation: Observation) -> np.ndarray:
-        """One-unit pinch move (3,) sim units chosen by the trained policy (deterministic)."""
+        """One-unit pinch move (3,) sim units: sampled from the trained policy (``greedy``: its most likely one).
+
+        Outside ``Episode.run`` (no ``start_episode``) the sampler starts as for episode seed 0.
+        """
         if self.model is None:
             raise RuntimeError("DRL policy not prepared: call prepare(task, backend) (also after DRL.load(path)) "
                                "or DRL.load(path, task, backend)")
         state = state_vector(observation).astype(np.float32)
-        action, _ = self.model.predict(state, deterministic=True)
+        if self.greedy:
+            action, _ = self.model.predict(state, deterministic=True)
+        else:
+            action = self.sample(state)
         return action_to_move(action, self.action)
+
+    def sample(self, state: np.ndarray):
+        """An action of the policy's distribution at RL ``state``, drawn with this episode's sampler.
+
+        Categorical: an index drawn with the policy's probabilities; Gaussian: mean + std * N(0, 1),
+        clipped to the action box as sb3's ``predict`` clips.
+        """
+        if self._sampler is None:
+            self.start_episode(0)
+        policy = self.model.policy
+        with torch.no_grad():
+            dist = policy.get_distribution(policy.obs_to_tensor(state)[0]).distribution
+            if self.action == "discrete":
+                return int(torch.multinomial(dist.probs[0], 1, generator=self._sampler))
+            noise = torch.randn(dist.mean.shape, generator=self._sampler, dtype=dist.mean.dtype)
+            drawn = (dist.mean + dist.stddev * noise)[0].numpy()
+        space = self.model.action_space
+        return np.clip(drawn, space.low, space.high)
 
     def describe(self) -> dict:
         out = super().describe()
         best = max(self.candidates, key=_rank) if self.candidates else {}
-        out.update(candidate=best.get("index"), eval_score=best.get("score"), action=self.action,
+        out.update(candidate=best.get("index"), eval_score=best.get("score"), action=self.action, greedy=self.greedy,
                    n_candidates=len(self.candidates), train_s=round(sum(c["train_s"] for c in self.candidates), 2),
                    resumed=sum(c["resumed"] for c in self.candidates),
                    checkpoint=None if self.run_dir is None else str(Path(self.run_dir) / "best.zip"))
@@ -165,8 +205,10 @@ class DRL(ScriptedPolicy):
 
     # -- checkpoints ------------------------------------------------------------------------
     @classmethod
-    def load(cls, path: str | Path, task: CuttingTask | None = None, backend=None) -> DRL:
+    def load(cls, path: str | Path, task: CuttingTask | None = None, backend=None, greedy: bool = False) -> DRL:
         """A policy from a checkpoint: its pinch point, action variant and settings; ready once it has its task.
+
+        ``greedy``: the rollout mode (a test-time choice: the checkpoint does not record it).
 
         The metadata is read and checked here (nothing is unpickled); the weights are loaded by
         ``prepare(task, backend)`` (what the runner calls), right away when ``task`` and ``backend`` are
@@ -175,7 +217,7 @@ class DRL(ScriptedPolicy):
         if (task is None) != (backend is None):
             raise InvalidInput("DRL.load needs both task and backend, or neither (then call prepare(task, backend))")
         meta = read_meta(path)
-        policy = cls(seed=meta["seed"], action=meta["action"])
+        policy = cls(seed=meta["seed"], action=meta["action"], greedy=greedy)
         policy.checkpoint, policy.meta, policy._loaded = Path(path), meta, True
         policy.point = tuple(float(v) for v in meta["pinch_point"])
         if task is not None:

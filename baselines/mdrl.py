@@ -20,6 +20,9 @@
    random subset of that size (always containing each segment's best fixed candidate paired
    with every trained policy) is tried. The paper tries all.
 
+The trained policy samples its moves (seeded per episode) unless ``greedy=True``, as
+:class:`baselines.drl.DRL`; the combinations are scored in the same rollout mode.
+
 With ``run_dir`` set, the trained candidates are checkpointed (resumable, like DRL) and the
 chosen plan is written to ``config.json``.
 """
@@ -89,6 +92,10 @@ class _Plan(ScriptedPolicy):
     def pinch_point(self, segment_position: int):
         return self.points[segment_position]
 
+    def start_episode(self, seed: int | None) -> None:
+        if self.last_policy is not None:
+            self.last_policy.start_episode(seed)  # seed its action sampler (Episode.run calls this)
+
     def act(self, observation: Observation) -> np.ndarray:
         if observation.segment_position != len(self.points) - 1 or self.last_policy is None:
             return np.zeros(3)
@@ -104,10 +111,11 @@ class MDRL(ScriptedPolicy):
     learned = True
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete", hyperparams=None,
-                 overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10):
+                 overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10,
+                 greedy: bool = False):
         super().__init__()
         self.n_candidates, self.few_candidates = n_candidates, few_candidates
-        self.seed, self.action = seed, action
+        self.seed, self.action, self.greedy = seed, action, greedy
         self.hyperparams, self.overrides = hyperparams, dict(overrides or {})
         self.max_combinations = max_combinations
         self.run_dir: Path | None = None
@@ -143,7 +151,8 @@ class MDRL(ScriptedPolicy):
         if self.run_dir is not None:
             write_json_atomic(Path(self.run_dir) / "config.json", {"method": self.name, **self.record,
                               "args": {"n_candidates": self.n_candidates, "few_candidates": self.few_candidates,
-                                       "seed": self.seed, "action": self.action, "overrides": self.overrides,
+                                       "seed": self.seed, "action": self.action, "greedy": self.greedy,
+                                       "overrides": self.overrides,
                                        "max_combinations": self.max_combinations}})
 
     def _train_last(self, task: CuttingTask, backend, segment_index: int, points: np.ndarray) -> list:
@@ -152,7 +161,7 @@ class MDRL(ScriptedPolicy):
         policies = []
         for k, point in enumerate(points):
             policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
-                             overrides=self.overrides)
+                             overrides=self.overrides, greedy=self.greedy)
             name = suite.task_name_of(task.contour)
             params = load_hyperparams(name, self.hyperparams, self.overrides)
             meta = {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
@@ -161,7 +170,7 @@ class MDRL(ScriptedPolicy):
                     "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend.name}
             policy.run_dir = None if self.run_dir is None else Path(self.run_dir) / f"segment{segment_index}"
             policy.model, _ = policy._candidate(local, backend, k, meta)
-            policy.point = tuple(meta["pinch_point"])
+            policy.point, policy.meta = tuple(meta["pinch_point"]), meta  # meta["seed"] seeds its sampler
             policies.append(policy)
         return policies
 
@@ -183,6 +192,9 @@ class MDRL(ScriptedPolicy):
 
     def pinch_point(self, segment_position: int):
         return self.plan.pinch_point(segment_position)
+
+    def start_episode(self, seed: int | None) -> None:
+        self.plan.start_episode(seed)
 
     def act(self, observation: Observation) -> np.ndarray:
         return self.plan.act(observation)

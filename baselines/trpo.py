@@ -2,7 +2,7 @@
 
 ``baselines/hyperparams/trpo.yml`` holds the settings, keyed by suite task with a
 ``default`` entry (the 2017 runs: MLP 32 x 32, 500 steps per iteration, 20
-iterations, step size 0.01, discount 1). :func:`make_model` builds the model that
+iterations, step size 0.01, discount 1, a zero baseline). :func:`make_model` builds the model that
 training and checkpoint loading share; :func:`train` trains one policy for one
 pinch point.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import random
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,8 @@ from benchmark.tasks.episode import CuttingTask
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "trpo.yml"
 HYPERPARAM_KEYS = ("net_arch", "activation", "n_steps", "n_envs", "iterations", "target_kl", "gamma", "gae_lambda",
                    "learning_rate", "n_critic_updates", "batch_size", "cg_max_steps", "cg_damping",
-                   "line_search_max_iter", "line_search_shrinking_factor", "normalize_advantage")
+                   "line_search_max_iter", "line_search_shrinking_factor", "normalize_advantage", "baseline")
+BASELINES = ("zero", "critic")  # zero: rllab's ZeroBaseline (a value head fixed at 0, never fitted); critic: fitted
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 MAX_LAYERS, MAX_WIDTH = 8, 1024  # net_arch bounds: a tampered setting cannot make the fresh model huge
 MAX_ENVS = 16  # environments per batch in `n_envs: episodes` mode (short episodes: several per environment)
@@ -74,6 +76,8 @@ def check_hyperparams(params: dict, what: str = "hyperparameters", fix: str = "s
                            "n_envs 'episodes' or an integer dividing n_steps")
     if not isinstance(params["iterations"], int) or params["iterations"] < 1:
         raise InvalidInput(f"invalid iterations {params['iterations']!r}; valid: integers >= 1")
+    if params["baseline"] not in BASELINES:
+        raise unknown_choice("baseline", params["baseline"], BASELINES)
     return params
 
 
@@ -115,24 +119,33 @@ def make_model(env: DummyVecEnv, per_env: int, params: dict, seed: int) -> TRPO:
     """A fresh TRPO model on ``env``, ``per_env`` steps per environment in a batch (``params``: load_hyperparams()).
 
     Training and checkpoint loading both build their model here, so a checkpoint's
-    weights fit the network its settings describe.
+    weights fit the network its settings describe. ``baseline: zero`` zeroes the value
+    head (weights and bias: every value prediction is exactly 0) and never fits it
+    (no critic updates, whatever ``n_critic_updates`` says), so with gamma = gae_lambda = 1
+    the advantages are the Monte Carlo returns.
     """
     batch = env.num_envs * per_env
-    return TRPO(
+    zero = params["baseline"] == "zero"
+    model = TRPO(
         "MlpPolicy", env, n_steps=per_env, batch_size=_closest_divisor(batch, params["batch_size"]),
         gamma=params["gamma"], gae_lambda=params["gae_lambda"], target_kl=params["target_kl"],
-        learning_rate=params["learning_rate"], n_critic_updates=params["n_critic_updates"],
+        learning_rate=params["learning_rate"], n_critic_updates=0 if zero else params["n_critic_updates"],
         cg_max_steps=params["cg_max_steps"], cg_damping=params["cg_damping"],
         line_search_max_iter=params["line_search_max_iter"],
         line_search_shrinking_factor=params["line_search_shrinking_factor"],
         normalize_advantage=params["normalize_advantage"], seed=seed, device="cpu", verbose=0,
         policy_kwargs={"net_arch": list(params["net_arch"]), "activation_fn": ACTIVATIONS[params["activation"]]},
     )  # fmt: skip
+    if zero:
+        with torch.no_grad():
+            for param in model.policy.value_net.parameters():
+                param.zero_()
+    return model
 
 
-def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
-          action: str = "discrete") -> TRPO:
-    """Train one TRPO policy for ``task`` pinched at ``point`` (sim units); ``params``: load_hyperparams().
+def untrained(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
+              action: str = "discrete") -> tuple[TRPO, int]:
+    """(the seeded fresh model that :func:`train` trains, its total_timesteps).
 
     The environments of the batch run on ``backend`` and deep copies of it.
     """
@@ -141,5 +154,16 @@ def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, 
     backends = [backend] + [copy.deepcopy(backend) for _ in range(n_envs - 1)]
     model = make_model(DummyVecEnv([env_factory(task, b, point, action, seed) for b in backends]), per_env,
                        params, seed)
-    model.learn(total_timesteps=params["iterations"] * n_envs * per_env)
+    return model, params["iterations"] * n_envs * per_env
+
+
+def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
+          action: str = "discrete") -> TRPO:
+    """Train one TRPO policy for ``task`` pinched at ``point`` (sim units); ``params``: load_hyperparams()."""
+    model, timesteps = untrained(task, backend, point, params, seed, action)
+    with warnings.catch_warnings():
+        if params["baseline"] == "zero":  # no critic updates: sb3 logs the mean of an empty list of value losses
+            warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
+            warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
+        model.learn(total_timesteps=timesteps)
     return model

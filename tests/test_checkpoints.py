@@ -155,6 +155,7 @@ def test_committed_policies_still_load():
     paths = sorted(ROOT.glob("results/**/policies/*-drl-*/best.zip"))
     assert paths
     metas = [read_meta(p) for p in paths]
+    assert all(m["hyperparams"]["baseline"] == "critic" for m in metas)  # written before the setting: a critic
     [index] = [i for i, m in enumerate(metas) if m["contour_id"] == SHAPE and "table1" in str(paths[i])]
     task = ordered_task(BUILTIN_CONTOURS[SHAPE], seed=0)  # the study's task seed
     loaded = DRL.load(paths[index], task, make_backend(metas[index]["backend"]))
@@ -276,6 +277,7 @@ def test_checkpoint_of_other_settings_is_refused_before_the_weights(checkpoint, 
     (lambda m: json.dumps({**m, "policy_class": "os.system"}), "unknown: ['policy_class']"),
     (lambda m: json.dumps({**m, "action": "teleport"}), "invalid action"),
     (lambda m: json.dumps({**m, "hyperparams": {**m["hyperparams"], "net_arch": [10**6]}}), "invalid net_arch"),
+    (lambda m: json.dumps({**m, "hyperparams": {**m["hyperparams"], "baseline": "mean"}}), "unknown baseline 'mean'"),
 ])  # fmt: skip
 def test_malformed_metadata_is_one_clear_line(checkpoint, task_backend, edit, words):
     meta = read_meta(checkpoint)
@@ -287,6 +289,30 @@ def test_malformed_metadata_is_one_clear_line(checkpoint, task_backend, edit, wo
     with pytest.raises(InvalidInput) as err:
         DRL.load(checkpoint, *task_backend)
     _one_line_refusal(err, checkpoint, "is unreadable", words)
+
+
+def test_baseline_is_recorded_and_a_resume_refuses_the_other_one(checkpoint, task_backend, monkeypatch):
+    meta = read_meta(checkpoint)
+    assert meta["hyperparams"]["baseline"] == "zero"  # the default, recorded with the other settings
+    expect = {k: v for k, v in meta.items() if k not in ("format", "train_s")}
+    old = {**meta, "hyperparams": {k: v for k, v in meta["hyperparams"].items() if k != "baseline"}}
+    _rewrite(checkpoint, {"drl_meta.json": json.dumps(old)})  # a checkpoint from before the setting
+    assert read_meta(checkpoint)["hyperparams"]["baseline"] == "critic"  # what it was trained with
+    _untouchable_weights(monkeypatch)
+    with pytest.raises(InvalidInput) as err:
+        load_checkpoint(checkpoint, *task_backend, expect=expect)
+    _one_line_refusal(err, checkpoint, "was trained with hyperparams.baseline 'critic', not the expected 'zero'")
+
+
+def test_zero_baseline_with_a_fitted_value_head_is_refused(checkpoint, trained, task_backend):
+    state = {k: v.clone() for k, v in trained[0].model.policy.state_dict().items()}
+    state["value_net.bias"] += 1.0
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    _rewrite(checkpoint, {"policy.pth": buffer.getvalue()})
+    with pytest.raises(InvalidInput) as err:
+        DRL.load(checkpoint, *task_backend)
+    _one_line_refusal(err, checkpoint, "does not fit its settings", "non-zero value head")
 
 
 def test_zip_bombs_and_huge_members_are_refused(checkpoint, task_backend, monkeypatch):

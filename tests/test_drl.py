@@ -46,6 +46,8 @@ def test_default_hyperparams_are_the_2017_runs():
     params = load_hyperparams("cut_1_circle")
     assert params["net_arch"] == [32, 32] and params["n_steps"] == 500 and params["iterations"] == 20
     assert params["target_kl"] == 0.01 and params["gamma"] == 1.0
+    assert params["baseline"] == "zero" and params["gae_lambda"] == 1.0  # rllab's ZeroBaseline: advantages = returns
+    assert DRL().greedy is False  # rllab rolled its policies out stochastically
 
 
 @pytest.mark.parametrize("episode_steps, layout", [(50, (10, 50)), (76, (7, 76)), (7, (14, 35)), (600, (1, 600))])
@@ -101,6 +103,10 @@ def test_rerun_resumes_from_checkpoints(trained):
     changed.run_dir = run_dir
     changed.prepare(task, backend)
     assert changed.describe()["resumed"] == 0
+    critic = DRL(n_candidates=1, seed=0, overrides={**TINY, "baseline": "critic"})  # the other baseline: trained again
+    critic.run_dir = run_dir
+    critic.prepare(task, backend)
+    assert critic.describe()["resumed"] == 0
 
 
 def test_same_seed_same_policy():
@@ -151,6 +157,7 @@ def test_missing_or_corrupt_checkpoint_is_one_clear_error(tmp_path, trained):
     ({"n_envs": 3}, "invalid n_steps 500 / n_envs 3"),
     ({"iterations": 0}, "invalid iterations 0"),
     ({"activation": "gelu"}, "unknown activation 'gelu'"),
+    ({"baseline": "linear"}, "unknown baseline 'linear'"),
 ])
 def test_bad_hyperparams_are_one_clear_error(overrides, message):
     with pytest.raises(InvalidInput) as err:
@@ -173,6 +180,26 @@ def test_registry_builds_drl():
     assert hasattr(policy, "run_dir")
     with pytest.raises(InvalidInput, match="invalid n_candidates 0"):
         make_policy("drl", n_candidates=0)
+    with pytest.raises(InvalidInput, match="invalid greedy 'yes'"):
+        make_policy("drl", greedy="yes")
+
+
+def test_greedy_policy_is_evaluated_and_tested_greedily(tmp_path):
+    task, backend = _task(), make_backend("spring")
+    policy = DRL(n_candidates=1, seed=0, overrides=TINY, greedy=True)
+    policy.run_dir = tmp_path
+    policy.prepare(task, backend)
+    calls, predict = [], policy.model.predict
+
+    def recording(obs, deterministic=False):
+        calls.append(deterministic)
+        return predict(obs, deterministic=deterministic)
+
+    policy.model.predict = recording
+    assert Episode(task, backend).run(policy, seed=0).score == policy.describe()["eval_score"]
+    assert len(calls) == 50 and all(calls)  # every step: the deterministic (argmax) action
+    loaded = DRL.load(tmp_path / "best.zip", task, backend, greedy=True)
+    assert loaded.greedy and Episode(task, backend).run(loaded, seed=0).score == policy.describe()["eval_score"]
 
 
 @pytest.mark.parametrize("backend", ["spring", "mujoco"])

@@ -4,7 +4,7 @@
 # `default` is the 2017 rllab run in sb3-contrib terms: categorical MLP policy 32 x 32 (tanh),
 # a batch of 500 environment steps per iteration, 20 iterations (10 000 steps per candidate
 # pinch point), step size 0.01 (the KL trust region, target_kl) and discount 1. rllab estimated
-# advantages with lambda = 1 (Monte Carlo returns minus a baseline); so do we.
+# advantages with lambda = 1 and a zero baseline (the advantages are the Monte Carlo returns); so do we.
 default:
   net_arch: [32, 32]          # hidden layers of the policy and of the value function
   activation: tanh            # tanh | relu
@@ -16,9 +16,11 @@ default:
   target_kl: 0.01             # TRPO step size (max KL between successive policies)
   gamma: 1.0                  # discount
   gae_lambda: 1.0             # advantage estimation (1 = Monte Carlo, as rllab)
-  learning_rate: 0.001        # value-function optimiser (Adam)
-  n_critic_updates: 10        # value-function epochs per iteration
-  batch_size: 100             # value-function minibatch (the divisor of the batch closest to this)
+  baseline: zero              # zero: the value function predicts exactly 0 and is never fitted (rllab's
+                              # ZeroBaseline); critic: a fitted value function (the three keys below)
+  learning_rate: 0.001        # value-function optimiser (Adam); baseline: critic only
+  n_critic_updates: 10        # value-function epochs per iteration; baseline: critic only (zero: none)
+  batch_size: 100             # value-function minibatch (the divisor of the batch closest to this); critic only
   cg_max_steps: 15            # conjugate-gradient iterations of the natural gradient
   cg_damping: 0.1
   line_search_max_iter: 10
