@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from benchmark.core.atomic_io import check_writable_dir
-from benchmark.core.provenance import command_line
+from benchmark.core.provenance import command_line, git_commit
 from benchmark.experiments.cli import (
     add_media_args,
     add_sheet_args,
@@ -73,12 +73,13 @@ def main(argv: list[str] | None = None) -> int:
         except RenderUnavailable as err:
             gl_error, media = err, media.without_video()  # the study still runs and writes its results
         specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
+        commit = git_commit()  # read before any result file is rewritten: the commit of the code that runs
         began = time.perf_counter()
         units = run_units(specs, out, workers=args.workers, progress=not args.no_progress)
         wall = time.perf_counter() - began
         rows, _, table = write_outputs(out, units, study, backend=args.backend, episodes=args.episodes,
                                        seed=args.seed, sheet=sheet, task=task, workers=args.workers,
-                                       command=command, args=vars(args), wall_s=wall)
+                                       command=command, args=vars(args), wall_s=wall, commit=commit)
         failed = sum(r["status"] != "ok" for r in rows)
         print(f"wrote {out}/table.md ({len(rows)} episodes, {failed} failed) in {wall:.1f} s")
         print(table.split("## Improvement over no-tension, geo")[0])

@@ -83,11 +83,12 @@ def rank_agreement(summaries: dict[str, list[dict]], shapes: list[int], methods:
     return taus, rho
 
 
-def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command) -> str:
+def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command, rules: str = "") -> str:
     a, b = BACKEND_PAIR
     get = {k: {(e["shape"], e["method"]): e for e in s} for k, s in summaries.items()}
     others = [m for m in methods if m != "no-tension"]
-    lines = [f"# Backend comparison: `{a}` vs `{b}`", "", f"Produced by: `{command}`", "",
+    lines = [f"# Backend comparison: `{a}` vs `{b}`", "", f"Produced by: `{command}`", ""]
+    lines += ([rules, ""] if rules else []) + [
              ("Scores are the 2017 grid score (-score, 0 perfect); improvements in % over no-tension. "
               "**disagree** marks a shape where the backends order the methods differently (Kendall tau < 1) "
               "or where one backend's improvement has the other sign."), "",
@@ -133,6 +134,7 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
     specs = {backend: build_units(backend, study, episodes, seed, sheet, TaskConfig(), candidates, runs / backend)
              for backend in BACKEND_PAIR}
     claim(out, COMPARE_FILES, [s.key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
+    commit = git_commit()  # read before any result file is rewritten
     summaries, records = {}, []
     began = time.perf_counter()
     for backend in BACKEND_PAIR:
@@ -142,13 +144,14 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
                      "wall_s": u["wall_s"]} for u in units]
     taus, rho = rank_agreement(summaries, study.shapes, study.methods)
     deformation = static_check(sheet)
-    text = compare_markdown(summaries, study.shapes, study.methods, taus, rho, deformation, command)
+    text = compare_markdown(summaries, study.shapes, study.methods, taus, rho, deformation, command,
+                            report.rules_line(sheet, TaskConfig()))
     write_files_atomic({
         out / "compare.csv": csv_bytes([e for s in summaries.values() for e in s], report.SUMMARY_COLUMNS),
         out / "compare.md": text.encode("utf-8"),
         out / "config.json": json_bytes({
             "command": command, "args": args, "sheet": dataclasses.asdict(sheet), "shapes": study.shapes,
             "methods": study.methods, "units": records, "deformation": deformation, "versions": versions(),
-            "git_commit": git_commit(), "wall_s_this_invocation": round(time.perf_counter() - began, 2)}),
+            "git_commit": commit, "wall_s_this_invocation": round(time.perf_counter() - began, 2)}),
     })
     return text

@@ -7,7 +7,9 @@ import math
 import numpy as np
 
 from benchmark.core.atomic_io import figure_bytes
+from benchmark.core.config import SheetConfig
 from benchmark.core.metrics import LEAK_SCORE, improvement
+from benchmark.tasks.episode import TaskConfig
 
 SCORED = ("ok", "leak")  # statuses of an episode that was cut to the end and scored
 SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "failed", "leaks", "score_mean", "score_std",
@@ -76,12 +78,31 @@ def timing_line(units: list[dict], methods: list[str], workers: int) -> str:
             f"with {workers} worker process(es) the wall time is about the sum / {workers}.")
 
 
-def table_markdown(summary: list[dict], methods: list[str], title: str, command: str, timing: str = "") -> str:
+def rules_line(sheet, task) -> str:
+    """Which simulator and episode rules a table ran under (``SheetConfig``, ``TaskConfig``; see docs/)."""
+    default_sheet, default_task = SheetConfig(), TaskConfig()
+    chosen = [
+        ("segments cut towards -x", "segments cut towards +x", task.cut_direction == "-x"),
+        ("the scripted methods cut every trajectory point, the learned ones the halved path",
+         "every method cuts the halved path", task.schedule == "2017"),
+        ("held vertices keep their velocity", "a pinch without velocity", sheet.pinned_velocity),
+        ("the scissors cut held vertices", "held vertices are uncuttable", sheet.cut_pinned),
+    ]
+    parts = [on if flag else f"{off} (option)" for on, off, flag in chosen]
+    same = (task.cut_direction, task.schedule, sheet.pinned_velocity, sheet.cut_pinned) == (
+        default_task.cut_direction, default_task.schedule, default_sheet.pinned_velocity, default_sheet.cut_pinned)
+    return (f"Rules: {'the 2017 rules' if same else 'modified 2017 rules'}: {'; '.join(parts)}; a leaky cut scores "
+            f"{LEAK_SCORE:g} (docs/simulator.md, docs/episode.md, docs/metrics.md).")
+
+
+def table_markdown(summary: list[dict], methods: list[str], title: str, command: str, timing: str = "",
+                   rules: str = "") -> str:
     """The seed paper's Table 1: per shape the no-tension score and each method's improvement in %."""
     others = [m for m in methods if m != "no-tension"]
     shapes = sorted({e["shape"] for e in summary})
     get = {(e["shape"], e["method"]): e for e in summary}
-    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([timing, ""] if timing else [])
+    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([rules, ""] if rules else []) \
+        + ([timing, ""] if timing else [])
     for metric, label, base_label in (("improvement", "2017 grid score", "no-tension score"),
                                       ("improvement_symdiff", "geometric symmetric difference",
                                        "no-tension area (sim units²)")):

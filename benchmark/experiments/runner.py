@@ -109,8 +109,8 @@ def run_unit(spec: UnitSpec) -> dict:
                                                         spec.seed + e), spec.sheet) if spec.media else None
             try:
                 result = episode.run(policy, seed=spec.seed + e, observer=observer)
-                row.update(status="leak" if result.leak else "ok", score=result.score, symdiff=result.symdiff, steps=result.steps,
-                           updates=result.updates, refused_moves=result.refused_moves,
+                row.update(status="leak" if result.leak else "ok", score=result.score, symdiff=result.symdiff,
+                           steps=result.steps, updates=result.updates, refused_moves=result.refused_moves,
                            pinch_points=json.dumps(result.pinch_points))
             except SimulationUnstable as err:
                 row.update(status=f"failed: {err}", score=float("nan"), symdiff=float("nan"))

@@ -73,8 +73,8 @@ def plot_axis(summary: list[dict], methods: list[str], axis: str, title: str) ->
     return figure_bytes(fig, dpi=100)
 
 
-def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str) -> str:
-    lines = [f"# {title}", "", f"Produced by: `{command}`", "",
+def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str, rules: str = "") -> str:
+    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([rules, ""] if rules else []) + [
              (f"| {AXES[axis][0]} | method | grid score | symdiff (sim units²) | improvement score (%) | "
               "improvement symdiff (%) | failed | leaked |"), "|---|---|---|---|---|---|---|---|"]
     for e in summary:
@@ -105,12 +105,13 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
                                       study.method_kwargs(m, candidates), str(out), train_sheet=train))
                 owner.append(value)
     claim(out, STUDY_FILES, [s.key() for s in specs], overwrite)
+    commit = git_commit()  # read before any result file is rewritten
     began = time.perf_counter()
     units = run_units(specs, out, workers=workers, progress=progress)
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"
-    table = table_axis(summary, study.methods, axis, title, command)
+    table = table_axis(summary, study.methods, axis, title, command, report.rules_line(nominal, task))
     files = {
         "results.csv": csv_bytes(rows, ["value"] + RESULT_COLUMNS),
         "summary.csv": csv_bytes(summary, ["value"] + report.SUMMARY_COLUMNS),
@@ -121,7 +122,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
         "command": command, "args": args, "values": values, "nominal": dataclasses.asdict(nominal),
         "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
                    "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
-        "versions": versions(), "git_commit": git_commit(),
+        "versions": versions(), "git_commit": commit,
         "wall_s_this_invocation": round(time.perf_counter() - began, 2),
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items()})

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from benchmark.core.atomic_io import csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
-from benchmark.core.provenance import git_commit, versions
+from benchmark.core.provenance import versions
 from benchmark.tasks.episode import TaskConfig
 from benchmark.tasks.segment_order import check_searchable
 
@@ -44,7 +44,7 @@ def build_units(backend: str, study: StudyArgs, episodes: int, seed: int, sheet:
 
 def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,
                   sheet: SheetConfig, task: TaskConfig, workers: int, command: str, args: dict,
-                  wall_s: float) -> tuple[list[dict], list[dict], str]:
+                  wall_s: float, commit: str | None) -> tuple[list[dict], list[dict], str]:
     """Write the study's files into ``out``; returns (episode rows, summary, the table's markdown)."""
     rows = [row for unit in units for row in unit["rows"]]
     summary = report.summarise(rows, study.shapes, study.methods)
@@ -54,7 +54,8 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     files = {
         "results.csv": csv_bytes(rows, RESULT_COLUMNS),
         "summary.csv": csv_bytes(summary, report.SUMMARY_COLUMNS),
-        "table.md": report.table_markdown(summary, study.methods, title, command, timing).encode("utf-8"),
+        "table.md": report.table_markdown(summary, study.methods, title, command, timing,
+                                          report.rules_line(sheet, task)).encode("utf-8"),
         "improvement.png": report.plot_improvements(summary, study.methods, title),
     }
     files["config.json"] = json_bytes({
@@ -62,7 +63,7 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
         "task": dataclasses.asdict(task), "shapes": study.shapes, "methods": study.methods,
         "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "order": u["order"],
                    "policy": u["policy"], "prepare_s": u["prepare_s"], "wall_s": u["wall_s"]} for u in units],
-        "versions": versions(), "git_commit": git_commit(), "wall_s_this_invocation": round(wall_s, 2),
+        "versions": versions(), "git_commit": commit, "wall_s_this_invocation": round(wall_s, 2),
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items() if data is not None})
     return rows, summary, report.table_markdown(summary, study.methods, title, command)
