@@ -14,42 +14,7 @@ from benchmark.physics import make_backend
 from benchmark.physics import mujoco_backend as mb
 from benchmark.physics.base import Backend, rest_grid
 from benchmark.physics.mujoco_backend import MujocoBackend
-
-MID = 290.0  # sheet centre of the default mesh (x and y)
-CUT_ROW = 12  # the row at y = 290
-OLD = {"pinned_velocity": False, "cut_pinned": False}  # the rules before the 2017 correction
-
-
-def _settled(**changes) -> MujocoBackend:
-    backend = MujocoBackend(SheetConfig(**changes))
-    backend.reset(0)
-    backend.settle()
-    return backend
-
-
-def _cut_across(backend: MujocoBackend, updates: int = 100) -> None:
-    """Scissors along y = 290 from x = 50 to x = 530, one point per update, then lifted."""
-    for x in np.linspace(50.0, 530.0, updates):
-        backend.set_scissors(x, MID)
-        backend.update()
-    backend.set_scissors(None, None)
-
-
-def _pull(backend: MujocoBackend, dy: float, moves: int = 40, hold: int = 20) -> None:
-    for k in range(moves + hold):
-        if k < moves:
-            assert backend.move_pinch(0.0, dy, 0.0)
-        backend.update()
-
-
-def _gap(backend: MujocoBackend) -> float:
-    """Median distance across the cut row between rows 11 and 13 (40 units apart at rest)."""
-    grid = backend.state().positions.reshape(25, 25, 3)
-    return float(np.median(np.linalg.norm(grid[CUT_ROW + 1] - grid[CUT_ROW - 1], axis=1)))
-
-
-def _no_warnings(backend: MujocoBackend) -> bool:
-    return all(w.number == 0 for w in backend.data.warning)
+from tests.mujoco_sheet import CUT_ROW, MID, OLD, cut_across, gap, no_warnings, pull, settled
 
 
 def test_is_a_backend_with_the_protocol_state():
@@ -63,23 +28,23 @@ def test_is_a_backend_with_the_protocol_state():
 
 
 def test_settled_sheet_sags_like_the_2017_sheet_and_stays_clean():
-    backend = _settled()
+    backend = settled()
     state = backend.state()
     assert state.updates == 200 and state.time == pytest.approx(3.2)
     centre = state.grid(state.positions)[12, 12]
     assert -120.0 < centre[2] < -30.0  # the 2017 sheet sags 60-76 units at its centre
     assert np.allclose(centre[:2], MID, atol=1.0)
-    assert _no_warnings(backend)
+    assert no_warnings(backend)
 
 
 def test_gravity_of_the_config_is_used():
-    flat = _settled(gravity=0.0).state()
+    flat = settled(gravity=0.0).state()
     assert np.abs(flat.positions - flat.rest).max() < 1e-9
 
 
 @pytest.mark.parametrize("clip", ["edges", "corners"])
 def test_clipped_vertices_stay_put(clip):
-    backend = _settled(clip=clip)
+    backend = settled(clip=clip)
     backend.pinch(200.0, 380.0)
     for k in range(60):
         backend.set_scissors(60.0 + 7.0 * k, 250.0)
@@ -88,15 +53,15 @@ def test_clipped_vertices_stay_put(clip):
     state = backend.state()
     assert np.array_equal(state.positions[state.clipped], state.rest[state.clipped])
     assert state.cut.any()
-    assert _no_warnings(backend)
+    assert no_warnings(backend)
 
 
 def test_pinched_region_follows_the_mocap():
-    backend = _settled(**OLD)  # no drift: the patch ends exactly 30 units away
+    backend = settled(**OLD)  # no drift: the patch ends exactly 30 units away
     grabbed = backend.pinch(MID, 400.0)
     assert 5 <= grabbed <= 12  # about pi * 31.6^2 / 20^2 vertices
     start = backend.state().positions[backend.pinched]
-    _pull(backend, dy=1.0, moves=30, hold=10)
+    pull(backend, dy=1.0, moves=30, hold=10)
     state = backend.state()
     assert np.allclose(backend.pinch_displacement(), [0.0, 30.0, 0.0])
     assert np.abs(state.positions[state.pinched] - (start + [0.0, 30.0, 0.0])).max() < 0.5
@@ -109,16 +74,16 @@ def test_cut_across_the_sheet_lets_the_halves_separate(cut_rule):
     """THE CUT TEST: a full cut between the clipped edges, then a pull away from it."""
     gaps = {}
     for cut in (True, False):
-        backend = _settled(cut_rule=cut_rule)
+        backend = settled(cut_rule=cut_rule)
         backend.pinch(MID, 410.0)
         if cut:
-            _cut_across(backend)
+            cut_across(backend)
         else:
             for _ in range(100):
                 backend.update()
-        _pull(backend, dy=1.0)
-        gaps[cut] = _gap(backend)
-        assert _no_warnings(backend)
+        pull(backend, dy=1.0)
+        gaps[cut] = gap(backend)
+        assert no_warnings(backend)
     rest = 40.0
     assert gaps[False] < 1.2 * rest  # uncut: keeps its spacing
     assert gaps[True] > 3.0 * rest  # cut: the halves separate
@@ -126,8 +91,8 @@ def test_cut_across_the_sheet_lets_the_halves_separate(cut_rule):
 
 @pytest.mark.parametrize("cut_rule", ["owned", "all"])
 def test_cut_removes_every_link_across_the_line_and_its_drawing(cut_rule):
-    backend = _settled(cut_rule=cut_rule)
-    _cut_across(backend)
+    backend = settled(cut_rule=cut_rule)
+    cut_across(backend)
     state = backend.state()
     cut_rows = np.flatnonzero(state.grid(state.cut).any(axis=1))
     assert np.array_equal(cut_rows, [CUT_ROW]) and state.grid(state.cut)[CUT_ROW].all()
@@ -183,7 +148,7 @@ def test_noise_moves_free_vertices_only():
 
 
 def test_move_past_the_displacement_limit_is_refused():
-    backend = _settled()
+    backend = settled()
     assert not backend.move_pinch(1.0, 0.0, 0.0)  # nothing pinched
     backend.pinch(MID, MID)
     assert backend.move_pinch(0.0, 30.0, 0.0) and backend.move_pinch(0.0, 0.0, -40.0)  # norm exactly 50
@@ -244,11 +209,11 @@ def test_vertex_flying_away_raises_simulation_unstable(tmp_path, monkeypatch):
 
 
 def test_reset_restores_an_uncut_sheet():
-    backend = _settled()
+    backend = settled()
     rigid0 = backend.model.flexedge_rigid.astype(bool)  # uint8 before MuJoCo 3.9, bool since
     assert rigid0[backend.layout.diagonal].all()
     assert (~rigid0).sum() == 2 * 25 * 24 - 2 * 24  # the 2017 springs, less those joining two clipped vertices
-    _cut_across(backend, updates=30)
+    cut_across(backend, updates=30)
     backend.reset(0)
     state = backend.state()
     assert state.alive.all() and not state.cut.any() and backend.intact.all()
@@ -259,14 +224,14 @@ def test_reset_restores_an_uncut_sheet():
 
 def test_a_whole_cut_raises_no_warning():
     """Settle (cached or not) + 150 cut updates of the 25 x 25 sheet (timed by benchmark.perf, not here)."""
-    backend = _settled()
-    _cut_across(backend, updates=150)
-    assert _no_warnings(backend)
+    backend = settled()
+    cut_across(backend, updates=150)
+    assert no_warnings(backend)
 
 
 def test_renders_top_and_oblique_views():
-    backend = _settled()
-    _cut_across(backend, updates=50)
+    backend = settled()
+    cut_across(backend, updates=50)
     mujoco.mj_forward(backend.model, backend.data)
     with mujoco.Renderer(backend.model, 120, 160) as renderer:
         for camera in ("top", "oblique"):

@@ -13,42 +13,7 @@ from benchmark.physics.mujoco_backend import MujocoBackend, removal
 from benchmark.physics.mujoco_layout import owned_springs
 from benchmark.physics.mujoco_model import SCALE
 from benchmark.physics.spring import SpringBackend
-
-MID = 290.0  # sheet centre of the default mesh (x and y)
-CUT_ROW = 12  # the row at y = 290
-OLD = {"pinned_velocity": False, "cut_pinned": False}  # the rules before the 2017 correction
-
-
-def _settled(**changes) -> MujocoBackend:
-    backend = MujocoBackend(SheetConfig(**changes))
-    backend.reset(0)
-    backend.settle()
-    return backend
-
-
-def _cut_across(backend: MujocoBackend, updates: int = 100) -> None:
-    """Scissors along y = 290 from x = 50 to x = 530, one point per update, then lifted."""
-    for x in np.linspace(50.0, 530.0, updates):
-        backend.set_scissors(x, MID)
-        backend.update()
-    backend.set_scissors(None, None)
-
-
-def _pull(backend: MujocoBackend, dy: float, moves: int = 40, hold: int = 20) -> None:
-    for k in range(moves + hold):
-        if k < moves:
-            assert backend.move_pinch(0.0, dy, 0.0)
-        backend.update()
-
-
-def _gap(backend: MujocoBackend) -> float:
-    """Median distance across the cut row between rows 11 and 13 (40 units apart at rest)."""
-    grid = backend.state().positions.reshape(25, 25, 3)
-    return float(np.median(np.linalg.norm(grid[CUT_ROW + 1] - grid[CUT_ROW - 1], axis=1)))
-
-
-def _no_warnings(backend: MujocoBackend) -> bool:
-    return all(w.number == 0 for w in backend.data.warning)
+from tests.mujoco_sheet import CUT_ROW, MID, OLD, cut_across, gap, no_warnings, pull, settled
 
 
 def _mocap(backend: MujocoBackend) -> np.ndarray:
@@ -57,7 +22,7 @@ def _mocap(backend: MujocoBackend) -> np.ndarray:
 
 def test_pinch_command_drifts_on_decaying_by_damping():
     """Rule: a command (1, 0, 0) moves the pinch by 1, then 0.99, then 0.99^2 over the next 2 updates."""
-    backend = _settled()
+    backend = settled()
     backend.pinch(MID, MID)
     start = _mocap(backend)
     assert backend.move_pinch(1.0, 0.0, 0.0)
@@ -79,7 +44,7 @@ def test_pinch_command_drifts_on_decaying_by_damping():
 
 
 def test_without_pinned_velocity_a_command_moves_exactly_once():
-    backend = _settled(pinned_velocity=False)
+    backend = settled(pinned_velocity=False)
     backend.pinch(MID, MID)
     start = _mocap(backend)
     assert backend.move_pinch(1.0, 0.0, 0.0)
@@ -89,7 +54,7 @@ def test_without_pinned_velocity_a_command_moves_exactly_once():
 
 
 def test_release_new_pinch_reset_and_settle_cache_stop_the_drift():
-    backend = _settled()
+    backend = settled()
     backend.pinch(MID, MID)
     backend.move_pinch(0.0, 1.0, 0.0)
     backend.release()
@@ -170,7 +135,7 @@ def test_scissors_cut_a_clipped_vertex_only_with_cut_pinned(name, cut_pinned):
 def test_scissors_cut_a_pinched_vertex_only_with_cut_pinned(cut_pinned):
     """Rule: a pinched vertex under the scissors is cut with cut_pinned; it stays held (as on spring, where
     it stays pinned) and is removed, owning no spring."""
-    backend = _settled(cut_pinned=cut_pinned)
+    backend = settled(cut_pinned=cut_pinned)
     backend.pinch(MID, MID)
     v = _vertex_at(backend, CUT_ROW, 12)
     assert backend.pinched[v]
@@ -179,7 +144,7 @@ def test_scissors_cut_a_pinched_vertex_only_with_cut_pinned(cut_pinned):
     state = backend.state()
     assert state.cut[v] == cut_pinned and state.alive[v] != cut_pinned and state.pinched[v]
     assert backend.data.eq_active[backend.layout.pinch_eq[v]] == 1
-    assert _no_warnings(backend)
+    assert no_warnings(backend)
 
 
 @pytest.mark.parametrize("clip", ["edges", "corners"])
@@ -226,7 +191,7 @@ def test_identical_straight_cut_gives_identical_alive_mask_and_score():
         backend = make_backend(name, SheetConfig())
         backend.reset(0)
         backend.settle()
-        _cut_across(backend)
+        cut_across(backend)
         states[name] = backend.state()
     spring, mujoco_ = states["spring"], states["mujoco"]
     assert np.array_equal(spring.cut, mujoco_.cut) and spring.grid(spring.cut)[CUT_ROW].all()
@@ -238,10 +203,10 @@ def test_identical_straight_cut_gives_identical_alive_mask_and_score():
 @pytest.mark.parametrize("cut_rule", ["owned", "all"])
 def test_old_rules_cut_test_still_separates_the_halves(cut_rule):
     """THE CUT TEST under pinned_velocity=False, cut_pinned=False (the behaviour before the correction)."""
-    backend = _settled(cut_rule=cut_rule, **OLD)
+    backend = settled(cut_rule=cut_rule, **OLD)
     backend.pinch(MID, 410.0)
-    _cut_across(backend)
-    _pull(backend, dy=1.0)
-    assert _gap(backend) > 3.0 * 40.0
+    cut_across(backend)
+    pull(backend, dy=1.0)
+    assert gap(backend) > 3.0 * 40.0
     assert not backend.state().cut[backend.state().clipped].any()
-    assert _no_warnings(backend)
+    assert no_warnings(backend)
