@@ -47,12 +47,27 @@ MAX_WEIGHTS_BYTES = 128 * 2**20  # policy.pth, and the sum of its own (stored, u
 
 def save_checkpoint(model: TRPO, path: str | Path, meta: dict) -> None:
     """Write ``path`` (.zip: drl_meta.json with ``meta``, policy.pth with the policy's weights), atomically."""
+    write_bytes_atomic(path, checkpoint_bytes(model, meta))
+
+
+def checkpoint_bytes(model: TRPO, meta: dict) -> bytes:
+    """The bytes of the checkpoint :func:`save_checkpoint` writes (a worker returns them; the driver writes)."""
     weights, buffer = io.BytesIO(), io.BytesIO()
     torch.save(model.policy.state_dict(), weights)
     with zipfile.ZipFile(buffer, "w") as archive:
         archive.writestr(META_NAME, json.dumps({**meta, "format": FORMAT}, sort_keys=True))
         archive.writestr(WEIGHTS_NAME, weights.getvalue())
-    write_bytes_atomic(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def matches(path: str | Path, expect: dict) -> bool:
+    """Whether ``path`` is a readable checkpoint whose metadata has ``expect``'s values (JSON only is read)."""
+    try:
+        meta = read_meta(path)
+    except InvalidInput:
+        return False
+    wanted = json.loads(json.dumps(expect))
+    return all(meta.get(key) == value for key, value in wanted.items())
 
 
 def _refuse(path: Path, what: str, valid: str = f"a .zip checkpoint written by baselines.drl ({META_NAME} + "

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from sb3_contrib import TRPO
 
-from benchmark.core.atomic_io import write_json_atomic
+from benchmark.core.atomic_io import json_bytes, write_bytes_atomic
 from benchmark.core.errors import BenchmarkError, InvalidInput, unknown_choice
 from benchmark.core.provenance import command_line, package_version
 from benchmark.envs import suite
@@ -39,13 +39,26 @@ from benchmark.tasks.candidates import sample_candidates
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
 from .base import ScriptedPolicy
-from .checkpoints import check_task, load_checkpoint, read_meta, save_checkpoint
+from .checkpoints import check_task, checkpoint_bytes, load_checkpoint, read_meta
 from .trpo import HYPERPARAMS, load_hyperparams, train
 
 
 def candidate_seed(seed: int, contour_id: int, index: int) -> int:
     """Training seed of candidate ``index``: distinct per (run seed, contour, candidate)."""
     return int(np.random.SeedSequence([seed, contour_id, index]).generate_state(1)[0])
+
+
+def train_candidate(task: CuttingTask, backend, meta: dict) -> tuple[TRPO, float]:
+    """(the TRPO policy of one candidate, trained as its ``meta`` says, the seconds it took)."""
+    began = time.perf_counter()
+    model = train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"], meta["action"])
+    return model, round(time.perf_counter() - began, 3)
+
+
+def candidate_checkpoint(task: CuttingTask, backend, meta: dict) -> bytes:
+    """Train one candidate and return its checkpoint's bytes (a worker's job: the driver writes the file)."""
+    model, train_s = train_candidate(task, backend, meta)
+    return checkpoint_bytes(model, {**meta, "train_s": train_s})
 
 
 class DRL(ScriptedPolicy):
@@ -87,6 +100,14 @@ class DRL(ScriptedPolicy):
         self.candidates: list[dict] = []
         self._loaded = False
         self._sampler: torch.Generator | None = None  # this episode's action sampler (start_episode)
+        self.outbox: dict[str, bytes] | None = None  # set: files go here (path -> bytes) for the driver to write
+
+    def _put(self, path: Path, data: bytes) -> None:
+        """Write ``data`` to ``path``, or hand it to the driver through ``outbox`` (a worker writes nothing)."""
+        if self.outbox is None:
+            write_bytes_atomic(path, data)
+        else:
+            self.outbox[str(path)] = data
 
     # -- policy interface ------------------------------------------------------------------
     def prepare(self, task: CuttingTask, backend) -> None:
@@ -96,20 +117,11 @@ class DRL(ScriptedPolicy):
             if self.model is None:
                 self.model, self.meta = load_checkpoint(self.checkpoint, task, backend, expect=self.meta)
             return
-        name = suite.task_name_of(task.contour)
-        params = load_hyperparams(name, self.hyperparams, self.overrides)
-        rng = np.random.default_rng([self.seed, task.contour.id])
-        points = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
-        if not len(points):
-            raise InvalidInput(f"contour {task.contour.id} leaves no room for a pinch point; valid: a contour "
-                               "with sheet outside its band")
+        params, metas = self._plan(task, backend.name)
         evaluation = Episode(task, backend, track_cut_path=False)
         self.candidates, best = [], None
-        for index, (x, y) in enumerate(points):
-            point = (float(x), float(y))
-            meta = {"task": name, "contour_id": task.contour.id, "pinch_point": list(point), "action": self.action,
-                    "hyperparams": params, "seed": candidate_seed(self.seed, task.contour.id, index),
-                    "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend.name}
+        for index, meta in enumerate(metas):
+            point = tuple(meta["pinch_point"])
             model, record = self._candidate(task, backend, index, meta)
             self.model, self.point, self.meta = model, point, meta
             result = evaluation.run(self, seed=self.seed)
@@ -120,7 +132,29 @@ class DRL(ScriptedPolicy):
             self._write_config(params, best[0])
         record, self.model, self.point, self.meta = best
         if self.run_dir is not None:
-            save_checkpoint(self.model, Path(self.run_dir) / "best.zip", self.meta)
+            self._put(Path(self.run_dir) / "best.zip", checkpoint_bytes(self.model, self.meta))
+
+    def _plan(self, task: CuttingTask, backend_name: str) -> tuple[dict, list[dict]]:
+        """(TRPO settings, the checkpoint metadata of every candidate): what ``prepare`` trains, in order."""
+        name = suite.task_name_of(task.contour)
+        params = load_hyperparams(name, self.hyperparams, self.overrides)
+        rng = np.random.default_rng([self.seed, task.contour.id])
+        points = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
+        if not len(points):
+            raise InvalidInput(f"contour {task.contour.id} leaves no room for a pinch point; valid: a contour "
+                               "with sheet outside its band")
+        return params, [{"task": name, "contour_id": task.contour.id, "pinch_point": [float(x), float(y)],
+                         "action": self.action, "hyperparams": params,
+                         "seed": candidate_seed(self.seed, task.contour.id, index),
+                         "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
+                        for index, (x, y) in enumerate(points)]
+
+    def candidate_jobs(self, task: CuttingTask, backend_name: str) -> list[dict]:
+        """The trainings ``prepare`` would run, as independent jobs for an executor: per candidate its
+        checkpoint ``path`` (relative to ``run_dir``), ``meta`` and ``segment`` (None: the whole task).
+        ``prepare`` then loads the checkpoints written there instead of training."""
+        return [{"path": f"candidates/{i:02d}.zip", "meta": meta, "segment": None}
+                for i, meta in enumerate(self._plan(task, backend_name)[1])]
 
     def _candidate(self, task: CuttingTask, backend, index: int, meta: dict) -> tuple[TRPO, dict]:
         """Load candidate ``index``'s checkpoint when it matches ``meta``, else train (and save) it."""
@@ -129,28 +163,26 @@ class DRL(ScriptedPolicy):
                   "checkpoint": None if path is None else str(path)}
         if path is not None and path.is_file():
             try:
-                model, _ = load_checkpoint(path, task, backend, expect=meta)
-                return model, {**record, "resumed": True, "train_s": 0.0}
+                model, stored = load_checkpoint(path, task, backend, expect=meta)
+                return model, {**record, "resumed": True, "train_s": float(stored.get("train_s", 0.0))}
             except BenchmarkError:
                 pass  # a stale, broken or foreign checkpoint is trained again and overwritten
-        began = time.perf_counter()
-        model = train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"], self.action)
-        train_s = round(time.perf_counter() - began, 3)
+        model, train_s = train_candidate(task, backend, meta)
         if path is not None:
-            save_checkpoint(model, path, {**meta, "train_s": train_s})
+            self._put(path, checkpoint_bytes(model, {**meta, "train_s": train_s}))
         return model, {**record, "resumed": False, "train_s": train_s}
 
     def _write_config(self, params: dict, best: dict) -> None:
         if self.run_dir is None:
             return
-        write_json_atomic(Path(self.run_dir) / "config.json", {
+        self._put(Path(self.run_dir) / "config.json", json_bytes({
             "method": self.name, "command": command_line(),
             "args": {"n_candidates": self.n_candidates, "seed": self.seed, "action": self.action, "greedy": self.greedy,
                      "hyperparams": str(self.hyperparams or HYPERPARAMS), "overrides": self.overrides},
             "hyperparams": params, "candidates": self.candidates, "best": best,
             "versions": {"torch": torch.__version__, "sb3_contrib": package_version("sb3_contrib"),
                          "stable_baselines3": package_version("stable_baselines3")},
-        })  # fmt: skip
+        }))  # fmt: skip
 
     def pinch_point(self, segment_position: int) -> tuple[float, float] | None:
         return self.point

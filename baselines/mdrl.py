@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from benchmark.core.atomic_io import write_json_atomic
+from benchmark.core.atomic_io import json_bytes, write_bytes_atomic
 from benchmark.core.errors import BenchmarkError
 from benchmark.envs import suite
 from benchmark.physics.base import clip_mask, rest_grid
@@ -121,9 +121,10 @@ class MDRL(ScriptedPolicy):
         self.run_dir: Path | None = None
         self.plan: _Plan | None = None
         self.record: dict = {}
+        self.outbox: dict[str, bytes] | None = None  # as DRL.outbox: set, files go to the driver, not the disk
 
-    def prepare(self, task: CuttingTask, backend) -> None:
-        began = time.perf_counter()
+    def _groups(self, task: CuttingTask) -> tuple[list[np.ndarray], np.random.Generator]:
+        """Steps 1-2: the candidates of every segment in cutting order, and the rng that goes on to step 4."""
         order = task.order
         per_segment = self.few_candidates if len(order) > 2 else self.n_candidates
         rng = np.random.default_rng([self.seed, task.contour.id, 7])
@@ -132,6 +133,27 @@ class MDRL(ScriptedPolicy):
             empty = [order[i] for i, g in enumerate(groups) if len(g) == 0]
             raise BenchmarkError(f"MDRL found no candidate pinch point for segment(s) {empty} of contour "
                                  f"{task.contour.id}; valid: contours whose segments have free sheet nearby")
+        return groups, rng
+
+    def _local_meta(self, task: CuttingTask, backend_name: str, segment_index: int, k: int, point) -> dict:
+        name = suite.task_name_of(task.contour)
+        return {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
+                "pinch_point": [float(point[0]), float(point[1])], "action": self.action,
+                "hyperparams": load_hyperparams(name, self.hyperparams, self.overrides),
+                "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k),
+                "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
+
+    def candidate_jobs(self, task: CuttingTask, backend_name: str) -> list[dict]:
+        """Step 3's local trainings as independent jobs (as :meth:`baselines.drl.DRL.candidate_jobs`)."""
+        groups, _ = self._groups(task)
+        last = task.order[-1]
+        return [{"path": f"segment{last}/candidates/{k:02d}.zip", "segment": int(last),
+                 "meta": self._local_meta(task, backend_name, last, k, point)} for k, point in enumerate(groups[-1])]
+
+    def prepare(self, task: CuttingTask, backend) -> None:
+        began = time.perf_counter()
+        order = task.order
+        groups, rng = self._groups(task)
         policies = self._train_last(task, backend, order[-1], groups[-1])
         fixed_best = [self._best_fixed(task, backend, position, group) for position, group in enumerate(groups)]
         combos = self._combinations(groups, fixed_best, rng)
@@ -149,11 +171,15 @@ class MDRL(ScriptedPolicy):
                        "pinch_points": [list(p) for p in self.plan.points], "eval_score": score,
                        "prepare_s": round(time.perf_counter() - began, 2)}
         if self.run_dir is not None:
-            write_json_atomic(Path(self.run_dir) / "config.json", {"method": self.name, **self.record,
+            path, config = Path(self.run_dir) / "config.json", {"method": self.name, **self.record,
                               "args": {"n_candidates": self.n_candidates, "few_candidates": self.few_candidates,
                                        "seed": self.seed, "action": self.action, "greedy": self.greedy,
                                        "overrides": self.overrides,
-                                       "max_combinations": self.max_combinations}})
+                                       "max_combinations": self.max_combinations}}
+            if self.outbox is None:
+                write_bytes_atomic(path, json_bytes(config))
+            else:
+                self.outbox[str(path)] = json_bytes(config)
 
     def _train_last(self, task: CuttingTask, backend, segment_index: int, points: np.ndarray) -> list:
         """Step 3: a locally trained DRL policy per candidate of the last segment (checkpointed)."""
@@ -162,12 +188,8 @@ class MDRL(ScriptedPolicy):
         for k, point in enumerate(points):
             policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
                              overrides=self.overrides, greedy=self.greedy)
-            name = suite.task_name_of(task.contour)
-            params = load_hyperparams(name, self.hyperparams, self.overrides)
-            meta = {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
-                    "pinch_point": [float(point[0]), float(point[1])], "action": self.action, "hyperparams": params,
-                    "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k),
-                    "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend.name}
+            meta = self._local_meta(task, backend.name, segment_index, k, point)
+            policy.outbox = self.outbox
             policy.run_dir = None if self.run_dir is None else Path(self.run_dir) / f"segment{segment_index}"
             policy.model, _ = policy._candidate(local, backend, k, meta)
             policy.point, policy.meta = tuple(meta["pinch_point"]), meta  # meta["seed"] seeds its sampler

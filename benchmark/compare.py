@@ -29,6 +29,7 @@ from benchmark.experiments.cli import (
     exit_on_user_error,
     resolve_study_args,
     sheet_config_from_args,
+    study_executor,
 )
 from benchmark.experiments.comparison import run_comparison
 from benchmark.experiments.table1 import DEFAULT_WORKERS
@@ -51,10 +52,12 @@ def main(argv: list[str] | None = None) -> int:
     with exit_on_user_error():
         study = resolve_study_args(args)
         sheet = sheet_config_from_args(args)
-        out = check_writable_dir(args.out)
-        text = run_comparison(study, episodes=args.episodes, seed=args.seed, candidates=args.candidates, sheet=sheet,
-                              out=out, runs=Path(args.runs), workers=args.workers, progress=not args.no_progress,
-                              command=command, args=vars(args), overwrite=args.overwrite)
+        with study_executor(args) as executor:
+            out = check_writable_dir(args.out)
+            text = run_comparison(study, episodes=args.episodes, seed=args.seed, candidates=args.candidates,
+                                  sheet=sheet, out=out, runs=Path(args.runs), workers=args.workers,
+                                  progress=not args.no_progress, command=command, args=vars(args),
+                                  overwrite=args.overwrite, executor=executor)
         print(text)
     return 0
 

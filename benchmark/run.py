@@ -15,6 +15,7 @@ resumes. Every input is checked before anything is written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import sys
 import time
@@ -30,6 +31,7 @@ from benchmark.experiments.cli import (
     media_from_args,
     resolve_study_args,
     sheet_config_from_args,
+    study_executor,
 )
 from benchmark.experiments.results_folder import claim
 from benchmark.experiments.runner import run_units
@@ -60,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.episodes is None:
             args.episodes = DEFAULT_EPISODES[args.backend]
         study = resolve_study_args(args)
+        stack = contextlib.ExitStack()
+        executor = stack.enter_context(study_executor(args))  # a bad executor fails before anything is written
         sheet = sheet_config_from_args(args)
         task = TaskConfig(order=args.order)
         out = Path(args.out or f"results/{args.backend}")
@@ -75,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
         commit = git_commit()  # read before any result file is rewritten: the commit of the code that runs
         began = time.perf_counter()
-        units = run_units(specs, out, workers=args.workers, progress=not args.no_progress)
+        with stack:
+            units = run_units(specs, out, workers=args.workers, progress=not args.no_progress, executor=executor)
         wall = time.perf_counter() - began
         rows, _, table = write_outputs(out, units, study, backend=args.backend, episodes=args.episodes,
                                        seed=args.seed, sheet=sheet, task=task, workers=args.workers,

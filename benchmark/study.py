@@ -21,7 +21,7 @@ from benchmark.core.config import SheetConfig
 from benchmark.core.errors import unknown_choice
 from benchmark.core.provenance import command_line
 from benchmark.experiments.axes import AXES, parse_values, sheet_for
-from benchmark.experiments.cli import add_study_args, exit_on_user_error, resolve_study_args
+from benchmark.experiments.cli import add_study_args, exit_on_user_error, resolve_study_args, study_executor
 from benchmark.experiments.studies import run_study
 from benchmark.physics import BACKENDS, check_backend
 
@@ -51,10 +51,12 @@ def main(argv: list[str] | None = None) -> int:
         values = parse_values(args.axis, args.values)
         for value in values:  # validates every value before anything is written
             sheet_for(args.axis, value, SheetConfig())
-        out = check_writable_dir(args.out or f"results/robustness/{args.axis}")
-        table = run_study(args.axis, values, study, backend=args.backend, episodes=args.episodes, seed=args.seed,
-                          candidates=args.candidates, out=out, workers=args.workers, progress=not args.no_progress,
-                          command=command, args=vars(args), overwrite=args.overwrite)
+        with study_executor(args) as executor:
+            out = check_writable_dir(args.out or f"results/robustness/{args.axis}")
+            table = run_study(args.axis, values, study, backend=args.backend, episodes=args.episodes, seed=args.seed,
+                              candidates=args.candidates, out=out, workers=args.workers,
+                              progress=not args.no_progress, command=command, args=vars(args),
+                              overwrite=args.overwrite, executor=executor)
         print(table)
     return 0
 

@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from baselines.registry import METHODS, parse_methods
 from benchmark.core.config import CLIP_RULES, SheetConfig
@@ -22,6 +23,8 @@ from benchmark.core.errors import BenchmarkError, InvalidInput
 from benchmark.media.observers import MediaOptions
 from benchmark.media.render import CAMERAS, check_size
 from benchmark.media.video_writer import DEFAULT_FPS, DEFAULT_SIZE
+
+from .executor import EXECUTORS, Executor, make_executor
 
 
 def add_sheet_args(parser: argparse.ArgumentParser) -> None:
@@ -52,8 +55,13 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--analytic-pinch", default="300,300", metavar="X,Y",
                         help="pinch point of the 2017 analytic method, sim units (default 300,300)")
     parser.add_argument("--contours", default=None, help="contour JSON file (project schema or 2017 design grid)")
-    parser.add_argument("--workers", type=int, default=workers, 
-                        help=f"processes to spread units over (default {workers})")
+    parser.add_argument("--workers", type=int, default=workers,
+                        help=f"local executor: processes to spread jobs over (default {workers})")
+    parser.add_argument("--executor", default="local", help=f"where jobs run: {', '.join(EXECUTORS)} (default local)")
+    parser.add_argument("--ray-address", default=None, metavar="ADDR",
+                        help="--executor ray: join the cluster at ADDR (default $RAY_ADDRESS, else a local Ray)")
+    parser.add_argument("--hyperparams", default=None, metavar="FILE",
+                        help="TRPO settings of drl/mdrl (YAML keyed by task, default baselines/hyperparams/trpo.yml)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the output folder's result files even when other settings made them")
@@ -67,6 +75,7 @@ class StudyArgs:
     contours: dict[int, Contour]
     shapes: list[int]
     analytic_pinch: tuple[float, float] = (300.0, 300.0)
+    hyperparams: str | None = None  # drl/mdrl TRPO settings file (None: the default file)
 
     def method_kwargs(self, method: str, candidates: int) -> dict:
         """The keyword arguments of a method's policy in a study unit."""
@@ -74,6 +83,8 @@ class StudyArgs:
             return {}
         if method == "analytic":
             return {"pinch": list(self.analytic_pinch)}
+        if method in ("drl", "mdrl") and self.hyperparams:
+            return {"n_candidates": candidates, "hyperparams": self.hyperparams}
         return {"n_candidates": candidates}
 
 
@@ -93,7 +104,7 @@ def check_at_least(name: str, value: int, low: int) -> int:
     return value
 
 
-PATH_FLAGS = ("out", "contours", "runs", "record", "video")
+PATH_FLAGS = ("out", "contours", "runs", "record", "video", "hyperparams")
 
 
 def check_paths_given(args: argparse.Namespace) -> None:
@@ -116,8 +127,27 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
     shapes = parse_shapes(args.shapes, contours)
     for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates)):
         check_at_least(name, value, 1)
+    if getattr(args, "executor", "local") not in EXECUTORS:
+        raise InvalidInput(f"invalid --executor {args.executor!r}; valid choices: {', '.join(EXECUTORS)}")
+    hyperparams = getattr(args, "hyperparams", None)
+    if hyperparams is not None:
+        from baselines.trpo import load_hyperparams  # noqa: PLC0415 - torch only when a file is given
+
+        load_hyperparams("default", hyperparams)  # InvalidInput: unreadable, no default entry, bad setting
+        hyperparams = str(Path(hyperparams).resolve())
     return StudyArgs(methods, contours, shapes, parse_point(getattr(args, "analytic_pinch", "300,300"),
-                                                            "--analytic-pinch"))
+                                                            "--analytic-pinch"), hyperparams)
+
+
+@contextlib.contextmanager
+def study_executor(args: argparse.Namespace):
+    """The executor of ``--executor`` / ``--workers`` / ``--ray-address`` (InvalidInput before anything is written),
+    closed on the way out (a local Ray instance is shut down)."""
+    executor: Executor = make_executor(args.executor, args.workers, args.ray_address)
+    try:
+        yield executor
+    finally:
+        executor.close()
 
 
 def parse_point(text: str, flag: str) -> tuple[float, float]:

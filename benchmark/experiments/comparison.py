@@ -126,7 +126,8 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
 
 
 def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: int, sheet: SheetConfig, out: Path,
-                   runs: Path, workers: int, progress: bool, command: str, args: dict, overwrite: bool = False) -> str:
+                   runs: Path, workers: int, progress: bool, command: str, args: dict, overwrite: bool = False,
+                   executor=None) -> str:
     """Run the units of both backends (under ``runs/<backend>``), write compare.md/.csv/config.json into ``out``.
 
     Refuses (InvalidInput) to replace a comparison of ``out`` made with other settings unless ``overwrite``.
@@ -138,7 +139,8 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
     summaries, records = {}, []
     began = time.perf_counter()
     for backend in BACKEND_PAIR:
-        units = run_units(specs[backend], check_writable_dir(runs / backend), workers=workers, progress=progress)
+        units = run_units(specs[backend], check_writable_dir(runs / backend), workers=workers, progress=progress,
+                          executor=executor)
         summaries[backend] = report.summarise([r for u in units for r in u["rows"]], study.shapes, study.methods)
         records += [{"backend": backend, "shape": u["shape"], "method": u["method"], "key": u["key"],
                      "wall_s": u["wall_s"]} for u in units]

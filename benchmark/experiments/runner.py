@@ -11,18 +11,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 import sys
 import time
-import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from tqdm import tqdm
-
 from baselines.registry import make_policy
-from benchmark.core.atomic_io import write_json_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
 from benchmark.core.errors import BenchmarkError, SimulationUnstable
@@ -30,6 +24,8 @@ from benchmark.media.observers import MediaOptions, episode_name
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
 from benchmark.tasks.segment_order import ordered_task
+
+from .executor import Executor, LocalExecutor, Progress
 
 
 @dataclass(frozen=True)
@@ -65,6 +61,10 @@ class UnitSpec:
         """Hash of what the prepared policy depends on: units tested on other sheets share it."""
         return self._hash(train_sheet=asdict(self.train_sheet or self.sheet))
 
+    def policy_dir(self) -> Path:
+        """Where a learned method's checkpoints and config live (under ``run_dir``)."""
+        return Path(self.run_dir) / "policies" / f"{self.contour.id:02d}-{self.method}-{self.train_key()}"
+
     def path(self, out: Path) -> Path:
         return out / "units" / f"{self.contour.id:02d}-{self.method}-{self.key()}.json"
 
@@ -90,7 +90,9 @@ def run_unit(spec: UnitSpec) -> dict:
     task = train_task if same else CuttingTask(spec.contour, spec.sheet, rules, seed=spec.seed,
                                                order=train_task.order)
     if hasattr(policy, "run_dir") and spec.run_dir:
-        policy.run_dir = Path(spec.run_dir) / "policies" / f"{spec.contour.id:02d}-{spec.method}-{spec.train_key()}"
+        policy.run_dir = spec.policy_dir()
+    if hasattr(policy, "outbox"):
+        policy.outbox = {}  # the policy's files come back with the record: the driver writes them
     rows, prepare_error = [], None
     try:
         policy.prepare(train_task, train_backend)
@@ -122,17 +124,8 @@ def run_unit(spec: UnitSpec) -> dict:
     describe = policy.describe() if hasattr(policy, "describe") else {}
     return {"key": spec.key(), "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
-            "policy": describe, "rows": rows, "media_errors": media_errors}
-
-
-def _guarded(spec: UnitSpec) -> dict:
-    """run_unit in a worker: user errors travel back as data, bugs with their traceback."""
-    try:
-        return run_unit(spec)
-    except BenchmarkError as err:
-        return {"error": str(err), "user_error": True}
-    except Exception:  # noqa: BLE001 - reported in the parent with the traceback
-        return {"error": traceback.format_exc(), "user_error": False}
+            "policy": describe, "rows": rows, "media_errors": media_errors,
+            "files": dict(getattr(policy, "outbox", None) or {})}
 
 
 MAX_UNIT_BYTES = 64 * 2**20  # a unit file larger than this is not one of ours
@@ -166,8 +159,15 @@ def load_unit(spec: UnitSpec, out: Path) -> tuple[dict | None, str | None]:
     return record, None
 
 
-def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool = True) -> list[dict]:
-    """Run (or load, when already finished) every unit; returns the unit records in ``specs`` order."""
+def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool = True,
+              executor: Executor | None = None) -> list[dict]:
+    """Run (or load, when already finished) every unit; returns the unit records in ``specs`` order.
+
+    The jobs go through ``executor`` (default: a local pool of ``workers``); a learned unit is
+    split into candidate trainings (:mod:`benchmark.experiments.phases`) so that they spread over
+    the workers. Only this process writes files. A failed job does not stop the others: the
+    finished units are stored, then the first failure is raised (BenchmarkError: one line).
+    """
     done: dict[int, dict] = {}
     todo = []
     for i, spec in enumerate(specs):
@@ -178,43 +178,29 @@ def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool
         if problem is not None:
             print(f"warning: {spec.path(out)}: {problem}; the unit is computed again", file=sys.stderr)
         todo.append(i)
-    if workers > max(len(todo), 2):  # more processes than units would only fork idle workers
-        print(f"note: --workers {workers} capped at {len(todo)}, the number of units to run", file=sys.stderr)
-        workers = max(len(todo), 1)
-    bar = tqdm(total=len(specs), initial=len(done), desc="units", unit="unit", disable=not progress)
+    from . import phases  # noqa: PLC0415 - phases builds on this module
 
-    failures: list[tuple[int, dict]] = []
-
-    def store(i: int, record: dict) -> None:
-        if "error" in record:
-            failures.append((i, record))
-            return
-        write_json_atomic(specs[i].path(out), record)
-        done[i] = record
-        bar.set_postfix_str(f"shape {specs[i].contour.id} {specs[i].method}")
-        bar.update(1)
-
-    if workers <= 1 or len(todo) <= 1:
-        for i in todo:
-            store(i, _guarded(specs[i]))
-            if failures:
-                break
-    else:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = {pool.submit(_guarded, specs[i]): i for i in todo}
-            for future in as_completed(futures):
-                if future.cancelled():
-                    continue
-                store(futures[future], future.result())
-                if failures:  # stop starting units; those already running finish and are kept
-                    for pending in futures:
-                        pending.cancel()
-    if failures:
+    own = executor is None
+    executor = LocalExecutor(workers) if own else executor
+    if isinstance(executor, LocalExecutor) and executor.workers > max(len(todo), 2) \
+            and not any(phases.splits(specs[i]) for i in todo):  # more processes than jobs would only fork idle ones
+        print(f"note: --workers {executor.workers} capped at {len(todo)}, the number of units to run", file=sys.stderr)
+        executor.workers = max(len(todo), 1)
+    bar = Progress(slots=executor.slots, enabled=progress)
+    bar.add(len(specs), done=len(done))
+    try:
+        failures = phases.run(executor, [specs[i] for i in todo], out, bar,
+                              lambda j, record: done.__setitem__(todo[j], record))
+    finally:
         bar.close()
-        i, record = failures[0]
-        if record.get("user_error"):
-            raise BenchmarkError(record["error"])
-        raise RuntimeError(f"unit shape {specs[i].contour.id} / {specs[i].method} crashed:\n{record['error']}")
-    bar.close()
+        if own:
+            executor.close()
+    if failures:
+        for what, outcome in failures[1:]:
+            first = outcome.error.strip().splitlines()[-1] if outcome.error else ""
+            print(f"error: {what} failed: {first}", file=sys.stderr)
+        what, outcome = failures[0]
+        if outcome.user_error:
+            raise BenchmarkError(outcome.error)
+        raise RuntimeError(f"{what} crashed:\n{outcome.error}")
     return [done[i] for i in range(len(specs))]
