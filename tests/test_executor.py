@@ -1,6 +1,7 @@
 """Executors: local and Ray give the same results; failed jobs are reported and rerun; bad flags are one line."""
 
 import csv
+
 import pytest
 import yaml
 
