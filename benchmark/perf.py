@@ -1,7 +1,15 @@
-"""`python -m benchmark.perf`: updates per second of a backend.
+"""`python -m benchmark.perf`: updates per second of the backends and gym env steps per second.
 
-Prints one line per repeat, the median, episodes per second of a no-tension
-cut, and as its last line ``updates_per_s=<median>``.
+``python -m benchmark.perf --backend spring`` times one backend: one line per
+repeat, the median, and as its last line ``updates_per_s=<median>``.
+
+``python -m benchmark.perf --all [--baseline]`` times, side by side in one run,
+the updates/s of every backend and the env steps/s of the gym environment
+(:class:`benchmark.envs.gym_adapter.CuttingEnv`, seeded random discrete actions)
+on each; ``--baseline`` adds ``mujoco-baseline``, the MuJoCo backend under
+:data:`~benchmark.physics.mujoco_model.BASELINE_OPTIONS` (the settings before
+the 2-step scheme: 4 steps of 4 ms). Each repeat runs every variant back to
+back, so a loaded machine slows all of them alike; medians are reported.
 """
 
 from __future__ import annotations
@@ -11,8 +19,12 @@ import statistics
 import sys
 import time
 
+import numpy as np
+
 from benchmark.experiments.cli import add_sheet_args, check_at_least, exit_on_user_error, sheet_config_from_args
 from benchmark.physics import BACKENDS, make_backend
+
+ENV_TASK = "cut_11_diagonal"
 
 
 def measure_updates(backend, updates: int) -> float:
@@ -29,10 +41,59 @@ def measure_updates(backend, updates: int) -> float:
     return updates / (time.perf_counter() - start)
 
 
+def measure_env_steps(env, steps: int, seed: int = 0) -> float:
+    """Env steps per second of seeded random actions, resets (a cached settle) included."""
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(env.action_space.n, size=steps) if hasattr(env.action_space, "n") else \
+        rng.uniform(-1.0, 1.0, (steps, 2))
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, _, _ = env.step(action)
+        if terminated:
+            env.reset(seed=seed)
+    return steps / (time.perf_counter() - start)
+
+
+def _variant_backend(name: str, config):
+    if name == "mujoco-baseline":
+        from benchmark.physics.mujoco_backend import MujocoBackend  # noqa: PLC0415 (MuJoCo only when asked)
+        from benchmark.physics.mujoco_model import BASELINE_OPTIONS  # noqa: PLC0415
+
+        return MujocoBackend(config, BASELINE_OPTIONS)
+    return make_backend(name, config)
+
+
+def _variant_env(name: str, config):
+    from benchmark.envs import suite  # noqa: PLC0415 (dm_control and gymnasium only for --all)
+    from benchmark.envs.gym_adapter import CuttingEnv  # noqa: PLC0415
+
+    cutting = suite.load(ENV_TASK, "spring", {"sheet": config}).task.cutting
+    return CuttingEnv(suite.make_environment(cutting, _variant_backend(name, config)))
+
+
+def compare_all(config, variants: list[str], repeats: int, updates: dict, env_steps: int) -> dict:
+    """{variant: (median updates/s, median env steps/s)}; every repeat times every variant back to back."""
+    backends = {v: _variant_backend(v, config) for v in variants}
+    envs = {v: _variant_env(v, config) for v in variants}
+    rates: dict = {v: ([], []) for v in variants}
+    for k in range(repeats):
+        for v in variants:
+            rates[v][0].append(measure_updates(backends[v], updates[v]))
+            rates[v][1].append(measure_env_steps(envs[v], env_steps))
+            print(f"repeat {k} {v:>16}: {rates[v][0][-1]:8,.0f} updates/s {rates[v][1][-1]:8,.1f} env steps/s",
+                  flush=True)
+    return {v: (statistics.median(u), statistics.median(e)) for v, (u, e) in rates.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmark.perf", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m benchmark.perf", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--backend", default="spring", help=f"one of {', '.join(BACKENDS)}")
+    parser.add_argument("--all", action="store_true", help="every backend side by side, updates/s and env steps/s")
+    parser.add_argument("--baseline", action="store_true", help="with --all: add mujoco-baseline (BASELINE_OPTIONS)")
     parser.add_argument("--updates", type=int, default=None, help="updates per repeat (default: per backend)")
+    parser.add_argument("--env-steps", type=int, default=300, help="with --all: env steps per repeat")
     parser.add_argument("--repeats", type=int, default=5)
     add_sheet_args(parser)
     args = parser.parse_args(argv)
@@ -40,7 +101,20 @@ def main(argv: list[str] | None = None) -> int:
         if args.updates is not None:
             check_at_least("--updates", args.updates, 1)
         check_at_least("--repeats", args.repeats, 1)
+        check_at_least("--env-steps", args.env_steps, 1)
         config = sheet_config_from_args(args)
+        if args.all:
+            variants = list(BACKENDS) + (["mujoco-baseline"] if args.baseline else [])
+            counts = {v: args.updates or (2000 if v == "spring" else 200) for v in variants}
+            medians = compare_all(config, variants, args.repeats, counts, args.env_steps)
+            print(f"\nmesh={config.rows}x{config.cols}, medians of {args.repeats} repeats, gym task {ENV_TASK}")
+            print(f"{'variant':>16} {'updates/s':>10} {'env steps/s':>12}")
+            for v, (ups, eps) in medians.items():
+                print(f"{v:>16} {ups:10,.0f} {eps:12,.1f}")
+            if "mujoco-baseline" in medians:
+                (u1, e1), (u0, e0) = medians["mujoco"], medians["mujoco-baseline"]
+                print(f"mujoco / mujoco-baseline: {u1 / u0:.2f}x updates/s, {e1 / e0:.2f}x env steps/s")
+            return 0
         backend = make_backend(args.backend, config)
         updates = args.updates or (2000 if args.backend == "spring" else 200)
         rates = []

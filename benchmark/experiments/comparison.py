@@ -36,11 +36,11 @@ COMPARE_FILES = ["compare.md", "compare.csv", "config.json"]
 PULLS = {"+y": (0.0, 1.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+z": (0.0, 0.0, 1.0)}  # unit directions
 
 
-def deformation_field(backend_name: str, config: SheetConfig, point: tuple[float, float], direction,
+def deformation_field(backend_name, config: SheetConfig, point: tuple[float, float], direction,
                       distance: float = 30.0, hold_updates: int = 60) -> np.ndarray:
     """Displacement (N, 3) of every vertex from the settled sheet after pulling the pinch by
     ``distance`` units along ``direction`` (one unit per update) and holding it."""
-    backend = make_backend(backend_name, config)
+    backend = make_backend(backend_name, config) if isinstance(backend_name, str) else backend_name(config)
     backend.reset(0)
     backend.settle()
     settled = backend.state().positions
@@ -55,14 +55,17 @@ def deformation_field(backend_name: str, config: SheetConfig, point: tuple[float
 
 
 def static_check(config: SheetConfig, point=(290.0, 350.0), backends=BACKEND_PAIR) -> list[dict]:
-    """RMS difference of the displacement fields of ``backends`` under each pull, sim units."""
+    """RMS difference of the displacement fields of ``backends`` under each pull, sim units, and as a fraction
+    of the first backend's (the reference's) RMS displacement. A backend is a name or a callable(config)."""
     rows = []
+    names = [b if isinstance(b, str) else getattr(b, "label", "custom") for b in backends]
     for label, direction in PULLS.items():
         fields = [deformation_field(b, config, point, direction) for b in backends]
         diff = fields[0] - fields[1]
-        rows.append({"pull": label, "point": f"({point[0]:g}, {point[1]:g})",
-                     "rms_diff": float(np.sqrt((diff**2).sum(axis=1).mean())),
-                     **{f"rms_{b}": float(np.sqrt((f**2).sum(axis=1).mean())) for b, f in zip(backends, fields)}})
+        rms = {f"rms_{n}": float(np.sqrt((f**2).sum(axis=1).mean())) for n, f in zip(names, fields)}
+        rms_diff = float(np.sqrt((diff**2).sum(axis=1).mean()))
+        rows.append({"pull": label, "point": f"({point[0]:g}, {point[1]:g})", "rms_diff": rms_diff,
+                     "rms_diff_fraction": rms_diff / max(rms[f"rms_{names[0]}"], 1e-12), **rms})
     return rows
 
 
@@ -117,10 +120,11 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
                + (f" ({', '.join(map(str, disagreements))})." if disagreements else ".")), "",
               "## Static deformation check", "",
               "Same pinch, pulled 30 units (one per update) and held 60 updates, on both settled sheets.", "",
-              "| pull | pinch | RMS difference | " + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
-              "|---|---|---|---|---|"]
+              "| pull | pinch | RMS difference | fraction of the displacement | "
+              + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
+              "|---|---|---|---|---|---|"]
     for row in deformation:
-        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | "
+        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | {row['rms_diff_fraction']:.2f} | "
                      + " | ".join(f"{row[f'rms_{k}']:.2f}" for k in BACKEND_PAIR) + " |")
     return "\n".join(lines) + "\n"
 

@@ -96,6 +96,12 @@ class MujocoBackend(Backend):
         hi = np.asarray(self.config.wall_hi) + self.config.span
         self._bounds = (lo, hi)
         self._pinch_velocity = np.zeros(3)  # sim units per update, the drift of the pinch (2017 rule)
+        free_flat = (np.flatnonzero(self.layout.free)[:, None] * 3 + np.arange(3)).ravel()
+        self._free_flat, self._qpos_flat = free_flat, self.layout.qpos_index.ravel()
+        self._springs = np.flatnonzero(~self.layout.diagonal)  # edge ids of the 2017 springs
+        self._spring_ends = self.layout.edges[self._springs]
+        self._tear2 = self.config.tear_length_at**2
+        self._pos: np.ndarray | None = None  # positions cache, invalidated whenever qpos changes
         self.reset(0)
 
     # -- lifecycle -----------------------------------------------------------------
@@ -108,6 +114,8 @@ class MujocoBackend(Backend):
         self.pinched = np.zeros(n, dtype=bool)
         self.release()
         self.updates = 0
+        self._pos = None
+        self._springs_changed = True  # removal runs at the first update (vertex (0, 0) owns no spring)
         self._rng = np.random.default_rng(seed)
         self._apply_edges()
         self._apply_alive()
@@ -130,15 +138,24 @@ class MujocoBackend(Backend):
             setattr(self, name, snap[name].copy())
         self.updates = int(snap["updates"])
         self._pinch_velocity = snap["pinch_velocity"].copy()
+        self._pos = None
+        self._springs_changed = True
         self._apply_edges()
         self._apply_alive()
 
     # -- geometry --------------------------------------------------------------------
     def positions(self) -> np.ndarray:
-        """(N, 3) float64, current vertex positions in the sheet frame, sim units."""
-        pos = self.layout.base.copy()
-        pos[self.layout.free] += self.data.qpos[self.layout.qpos_index] / SCALE
-        return pos
+        """(N, 3) float64, current vertex positions in the sheet frame, sim units (a copy)."""
+        return self._positions().copy()
+
+    def _positions(self) -> np.ndarray:
+        """The cached (N, 3) positions, read from qpos once after each change; callers must not modify it."""
+        if self._pos is None:
+            pos = self.layout.base.copy()
+            flat = pos.reshape(-1)
+            flat[self._free_flat] += self.data.qpos[self._qpos_flat] * (1.0 / SCALE)
+            self._pos = pos
+        return self._pos
 
     def _free_dofs(self, mask: np.ndarray) -> np.ndarray:
         """qvel addresses (K, 3) of the free vertices selected by a (N,) mask."""
@@ -148,7 +165,7 @@ class MujocoBackend(Backend):
     def pinch(self, x: float, y: float) -> int:
         check_on_sheet(self.config, x, y, "pinch point")
         self.release()
-        pos = self.positions()
+        pos = self._positions()
         d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
         grabbed = (d2 < self.config.pinch_radius_at**2) & self.alive & ~self.clipped
         if not grabbed.any():
@@ -201,7 +218,7 @@ class MujocoBackend(Backend):
         if not (np.isfinite(x) and np.isfinite(y)):
             raise InvalidInput(f"non-finite scissors position ({x!r}, {y!r}); valid: finite numbers")
         self._scissors = (float(x), float(y))
-        pos = self.positions()
+        pos = self._positions()
         nearest = np.argmin((pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2)
         self.data.mocap_pos[self.layout.scissors_mocap] = np.array([x, y, pos[nearest, 2]]) * SCALE
         rgba[:] = self._rgba0
@@ -214,20 +231,22 @@ class MujocoBackend(Backend):
             self._cut_at(*self._scissors)
         self._drift()
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
+        self._pos = None
         self.updates += 1
         if cfg.noise_sigma > 0:
             noise = self._rng.normal(0.0, cfg.noise_sigma, (cfg.n_vertices, 3))
             shaken = self.alive & ~self.clipped & ~self.pinched
             self.data.qpos[self._free_dofs(shaken)] += noise[shaken] * SCALE
-        pos = self.positions()  # tearing, removal and the checks leave the positions as they are
+        pos = self._positions()  # tearing, removal and the checks leave the positions as they are
         self._tear(pos)
-        self._remove()
+        if self._springs_changed:
+            self._remove()
         self._check(pos)
 
     def _cut_at(self, x: float, y: float) -> None:
         """Cut every alive vertex whose current xy lies within the cut radius of (x, y); held ones
         (clipped, pinched) only with ``config.cut_pinned``. A cut pinched vertex stays held by the pinch."""
-        pos = self.positions()
+        pos = self._positions()
         d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
         hit = (d2 < self.config.cut_radius_at**2) & self.alive
         if not self.config.cut_pinned:
@@ -248,15 +267,18 @@ class MujocoBackend(Backend):
 
     def _tear(self, pos: np.ndarray) -> None:
         """Remove edges stretched beyond the tear length (the 2017 springs' rule); ``pos`` (N, 3) sim units."""
-        edges = self.layout.edges
-        length = np.linalg.norm(pos[edges[:, 0]] - pos[edges[:, 1]], axis=1)
-        torn = self.intact & ~self.layout.diagonal & (length > self.config.tear_length_at)
-        if torn.any():
-            self.intact &= ~torn
-            self._apply_edges()
+        ends = self._spring_ends
+        delta = pos[ends[:, 0]] - pos[ends[:, 1]]
+        long = np.einsum("ij,ij->i", delta, delta) > self._tear2
+        if long.any():
+            torn = self._springs[long & self.intact[self._springs]]
+            if torn.size:
+                self.intact[torn] = False
+                self._apply_edges()
 
     def _remove(self) -> None:
         """Remove every alive vertex that owns no intact spring (the `spring` rule, step 4 of an update)."""
+        self._springs_changed = False
         died = removal(self.alive, owned_springs(self.layout, self.intact))
         if died.any():
             self.alive &= ~died
@@ -280,6 +302,7 @@ class MujocoBackend(Backend):
         exactly while its whole cell is uncut.
         """
         m, lay = self.model, self.layout
+        self._springs_changed = True
         self.intact[lay.diagonal_ids] = self.intact[lay.diagonal_cell].all(axis=1)
         m.flexedge_rigid[self._edge_span] = self._rigid0 | ~self.intact
         broken = ~self.intact[lay.elem_edges].all(axis=1)
@@ -289,13 +312,16 @@ class MujocoBackend(Backend):
 
     def _check(self, pos: np.ndarray) -> None:
         """Raise SimulationUnstable on a MuJoCo warning, a non-finite state or a vertex that flew away."""
-        warned = [f"{_WARNING_NAMES[i]} x{w.number}" for i, w in enumerate(self.data.warning) if w.number > 0]
+        lo, hi = self._bounds
+        numbers = self.data.warning.number
+        if not numbers.any() and (pos >= lo).all() and (pos <= hi).all():  # also False on NaN
+            return
+        warned = [f"{_WARNING_NAMES[i]} x{n}" for i, n in enumerate(numbers) if n > 0]
         where = f"mujoco backend unstable at update {self.updates}"
         if warned:
             raise SimulationUnstable(f"{where}: MuJoCo warning {', '.join(warned)}")
         if not np.isfinite(pos).all():
             raise SimulationUnstable(f"{where}: non-finite vertex positions")
-        lo, hi = self._bounds
         away = ((pos < lo) | (pos > hi)).any(axis=1)
         if away.any():
             v = int(np.flatnonzero(away)[0])
@@ -303,7 +329,7 @@ class MujocoBackend(Backend):
 
     def state(self) -> SheetState:
         return SheetState(
-            rows=self.rows, cols=self.cols, rest=self.rest.copy(), positions=self.positions(),
+            rows=self.rows, cols=self.cols, rest=self.rest.copy(), positions=self._positions().copy(),
             alive=self.alive.copy(), cut=self.cut.copy(), clipped=self.clipped.copy(),
             pinched=self.pinched.copy(), time=self.updates * self.config.dt, updates=self.updates,
         )  # fmt: skip

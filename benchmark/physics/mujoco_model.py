@@ -14,6 +14,7 @@ and axes), so the default 480-unit sheet is a 48 mm gauze square.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,8 @@ MAX_MUJOCO_RESOLUTION = 100  # rows and cols above this build but step too slowl
 GAUZE_FILE, SCENE_FILE = "gauze.xml", "scene.xml"
 INERTIA_BOX = REFERENCE_SPACING * SCALE  # m, side of each vertex's inertia box (sets its drag; see viscosity())
 FLEX_NAME, PINCH_BODY, SCISSORS_BODY = "gauze", "pinch", "scissors"
+CALIBRATION_FILE = MODEL_DIR / "calibration.json"  # written by `--calibrate` (mujoco_calibration.py)
+DEFAULT_EDGE_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)  # MuJoCo's default solimp
 
 
 @dataclass(frozen=True)
@@ -41,14 +44,16 @@ class MujocoOptions:
     Times in seconds, lengths in sim units unless the name says otherwise.
     """
 
-    max_timestep: float = 0.004  # s; an update is the fewest equal MuJoCo steps of at most this (4 x 4 ms)
+    max_timestep: float = 0.008  # s; an update is the fewest equal MuJoCo steps of at most this (2 x 8 ms)
     integrator: str = "implicitfast"  # the medium's drag is integrated implicitly
     solver: str = "CG"  # equality-only problem: CG is 3x cheaper than Newton's sparse factorisation here
     iterations: int = 100
     tolerance: float = 1e-8
-    edge_timeconst: float = 0.0158  # solref of the springs: calibrated on the 2017 equilibrium sag (README)
-    pinch_timeconst: float = 0.008  # solref of the pinch connects: the stiffest allowed (2 x timestep)
+    edge_timeconst: float | None = None  # solref of the springs; None: the stiffest allowed (2 x timestep)
+    edge_solimp: tuple[float, ...] | None = None  # None: (d, d, 0.001), d calibrated per resolution (calibration.json)
+    pinch_timeconst: float | None = None  # solref of the pinch connects; None: the stiffest allowed (2 x timestep)
     pinch_solimp: tuple[float, float, float] = (0.999, 0.9999, 0.001)  # near-hard: < 0.1 unit hold error
+    pinch_dampratio: float = 0.7  # solref[1] of the pinch: < 1 shortens the lag behind a moving mocap (README)
     drag_rate: float = 40.0  # 1/s, Stokes drag / vertex mass: the sheet settles like the 2017 one in 200 updates
     areal_density: float = 0.025  # kg / m^2, surgical cotton gauze (20-40 g / m^2)
     radius: float = 1.0  # sim units, half-thickness of the flex (rendering and floor contact)
@@ -60,6 +65,19 @@ class MujocoOptions:
     def timestep(self, config: SheetConfig) -> float:
         return config.dt / self.substeps(config)
 
+    def edge_solref(self, config: SheetConfig) -> float:
+        return self.edge_timeconst if self.edge_timeconst is not None else 2.0 * self.timestep(config)
+
+    def pinch_solref(self, config: SheetConfig) -> float:
+        return self.pinch_timeconst if self.pinch_timeconst is not None else 2.0 * self.timestep(config)
+
+    def edge_impedance(self, config: SheetConfig) -> tuple[float, ...]:
+        """solimp of the springs: the explicit one, else the calibrated constant impedance of this mesh."""
+        if self.edge_solimp is not None:
+            return self.edge_solimp
+        d = calibrated_impedance(config)
+        return (d, d, 0.001)
+
     def vertex_mass(self, config: SheetConfig) -> float:
         """kg per vertex (flexcomp spreads ``mass`` evenly over all points, clipped ones included)."""
         return self.areal_density * (config.span * SCALE) ** 2 / config.n_vertices
@@ -67,6 +85,37 @@ class MujocoOptions:
     def viscosity(self, config: SheetConfig) -> float:
         """Pa s of the medium giving ``drag_rate``: MuJoCo's inertia-box Stokes drag is 6 pi eta box per vertex."""
         return self.drag_rate * self.vertex_mass(config) / (6.0 * math.pi * INERTIA_BOX)
+
+
+# The settings before the 2-step scheme and the per-resolution calibration (4 steps of 4 ms, springs solref
+# 15.8 ms with MuJoCo's default solimp, calibrated at 25 x 25 only): `python -m benchmark.perf --baseline`.
+BASELINE_OPTIONS = MujocoOptions(max_timestep=0.004, edge_timeconst=0.0158, edge_solimp=DEFAULT_EDGE_SOLIMP,
+                                 pinch_timeconst=0.008, pinch_dampratio=1.0)
+
+_CALIBRATION: dict | None = None
+
+
+def load_calibration(path: Path = CALIBRATION_FILE) -> dict:
+    """The stored calibration: {"resolutions": {"<n>": {"impedance": d, ...}}, ...} (see mujoco_calibration)."""
+    global _CALIBRATION
+    if path != CALIBRATION_FILE:
+        return json.loads(path.read_text())
+    if _CALIBRATION is None:
+        _CALIBRATION = json.loads(path.read_text())
+    return _CALIBRATION
+
+
+def calibrated_impedance(config: SheetConfig) -> float:
+    """The springs' impedance d fitted for this mesh: the stored value at rows = cols = n, else interpolated
+    linearly in log(n) between the stored resolutions (n = sqrt(rows * cols), clamped to the stored range)."""
+    table = load_calibration()["resolutions"]
+    ns = sorted(int(k) for k in table)
+    n = math.sqrt(config.rows * config.cols)
+    if config.rows == config.cols and str(config.rows) in table:
+        return float(table[str(config.rows)]["impedance"])
+    logs = np.log(ns)
+    values = [float(table[str(k)]["impedance"]) for k in ns]
+    return float(np.interp(math.log(n), logs, values))
 
 
 def sheet_center(config: SheetConfig) -> tuple[float, float]:
@@ -116,7 +165,8 @@ def gauze_xml(config: SheetConfig, options: MujocoOptions = MujocoOptions()) -> 
         f'              spacing="{spacing}" pos="{_fmt(cx * SCALE, cy * SCALE, 0.0)}"\n'
         f'              mass="{mass:.6g}" inertiabox="{INERTIA_BOX:.6g}" radius="{options.radius * SCALE:.6g}" '
         f'material="gauze">\n'
-        f'      <edge equality="true" solref="{_fmt(options.edge_timeconst, 1.0)}"/>\n'
+        f'      <edge equality="true" solref="{_fmt(options.edge_solref(config), 1.0)}" '
+        f'solimp="{_fmt(*options.edge_impedance(config))}"/>\n'
         f'      <contact contype="1" conaffinity="1" condim="3" selfcollide="none"/>\n'
         f"{_pins(config)}"
         f"    </flexcomp>\n"
@@ -154,7 +204,7 @@ def _scene_head(config: SheetConfig, options: MujocoOptions) -> str:
         f'    <material name="table" texture="grid" texrepeat="8 8" reflectance="0.1"/>\n'
         f"  </asset>\n"
         f'  <default>\n    <default class="pinch">\n'
-        f'      <equality active="false" solref="{_fmt(options.pinch_timeconst, 1.0)}" '
+        f'      <equality active="false" solref="{_fmt(options.pinch_solref(config), options.pinch_dampratio)}" '
         f'solimp="{_fmt(*options.pinch_solimp)}"/>\n'
         f"    </default>\n  </default>\n"
     )
@@ -250,7 +300,15 @@ def write_models(directory: Path = MODEL_DIR, config: SheetConfig | None = None)
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Regenerate models/gauze/{gauze,scene}.xml from SheetConfig.")
     parser.add_argument("--out", type=Path, default=MODEL_DIR, help="output folder (default: models/gauze)")
+    parser.add_argument("--calibrate", action="store_true",
+                        help="fit the springs on the spring sheet at every resolution of the resolution study and "
+                             "write <out>/calibration.json (then regenerate the models with the new values)")
     args = parser.parse_args(argv)
+    if args.calibrate:
+        from .mujoco_calibration import calibrate, write  # noqa: PLC0415 (it imports the backend, which imports us)
+
+        print(write(calibrate(), args.out / CALIBRATION_FILE.name))
+        return
     for path in write_models(args.out):
         print(path)
 

@@ -7,7 +7,7 @@
     <flexcomp name="gauze" type="grid" dim="2" count="25 25 1"
               spacing="0.002 0.002 0.002" pos="0.029 0.029 0"
               mass="5.76e-05" inertiabox="0.002" radius="0.0001" material="gauze">
-      <edge equality="true" solref="0.0158 1"/>
+      <edge equality="true" solref="0.016 1" solimp="0.894372 0.894372 0.001"/>
       <contact contype="1" conaffinity="1" condim="3" selfcollide="none"/>
       <pin gridrange="0 0 24 0"/>  <!-- clip: first row, y = 50 -->
       <pin gridrange="0 24 24 24"/>  <!-- clip: last row, y = 530 -->
