@@ -57,16 +57,16 @@ def measure_env_steps(env, steps: int, seed: int = 0) -> float:
 
 def _variant_backend(name: str, config):
     if name == "mujoco-baseline":
-        from benchmark.physics.mujoco_backend import MujocoBackend  # noqa: PLC0415 (MuJoCo only when asked)
-        from benchmark.physics.mujoco_model import BASELINE_OPTIONS  # noqa: PLC0415
+        from benchmark.physics.mujoco_backend import MujocoBackend  # MuJoCo only when asked
+        from benchmark.physics.mujoco_model import BASELINE_OPTIONS
 
         return MujocoBackend(config, BASELINE_OPTIONS)
     return make_backend(name, config)
 
 
 def _variant_env(name: str, config):
-    from benchmark.envs import suite  # noqa: PLC0415 (dm_control and gymnasium only for --all)
-    from benchmark.envs.gym_adapter import CuttingEnv  # noqa: PLC0415
+    from benchmark.envs import suite  # dm_control and gymnasium only for --all
+    from benchmark.envs.gym_adapter import CuttingEnv
 
     cutting = suite.load(ENV_TASK, "spring", {"sheet": config}).task.cutting
     return CuttingEnv(suite.make_environment(cutting, _variant_backend(name, config)))

@@ -124,7 +124,7 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
               + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
               "|---|---|---|---|---|---|"]
     for row in deformation:
-        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | {row['rms_diff_fraction']:.2f} | "
+        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | {row.get('rms_diff_fraction', float('nan')):.2f} | "
                      + " | ".join(f"{row[f'rms_{k}']:.2f}" for k in BACKEND_PAIR) + " |")
     return "\n".join(lines) + "\n"
 

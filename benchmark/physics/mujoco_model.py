@@ -305,7 +305,7 @@ def main(argv: list[str] | None = None) -> None:
                              "write <out>/calibration.json (then regenerate the models with the new values)")
     args = parser.parse_args(argv)
     if args.calibrate:
-        from .mujoco_calibration import calibrate, write  # noqa: PLC0415 (it imports the backend, which imports us)
+        from .mujoco_calibration import calibrate, write  # it imports the backend, which imports us
 
         print(write(calibrate(), args.out / CALIBRATION_FILE.name))
         return
