@@ -8,7 +8,6 @@ import yaml
 from baselines.trpo import HYPERPARAMS
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import BUILTIN_CONTOURS
-from benchmark.experiments.executor import LocalExecutor
 from benchmark.experiments.runner import UnitSpec, run_units
 from benchmark.run import main
 from benchmark.tasks.episode import TaskConfig
