@@ -31,13 +31,14 @@ def versions(packages=PACKAGES) -> dict[str, str | None]:
 
 
 def git_commit() -> str | None:
-    """HEAD of the checkout holding this code, with ``-dirty`` when the tree has changes; None outside git."""
+    """HEAD of the checkout holding this code, ``-dirty`` when files outside ``results/`` changed; None outside git."""
     here = Path(__file__).resolve().parent
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False,
                               cwd=here)
-        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True, timeout=5,
-                               check=False, cwd=here).stdout.strip()
+        # Result files rewritten by an earlier run do not make the code dirty: only changes outside results/ do.
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", ":/", ":(exclude,top)results"],
+                               capture_output=True, text=True, timeout=5, check=False, cwd=here).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return head.stdout.strip() + ("-dirty" if dirty else "") if head.returncode == 0 else None
