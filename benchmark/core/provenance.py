@@ -30,9 +30,9 @@ def versions(packages=PACKAGES) -> dict[str, str | None]:
     return {"python": platform.python_version(), **{name: package_version(name) for name in packages}}
 
 
-def git_commit() -> str | None:
+def git_commit(where: str | Path | None = None) -> str | None:
     """HEAD of the checkout holding this code, ``-dirty`` when files outside ``results/`` changed; None outside git."""
-    here = Path(__file__).resolve().parent
+    here = Path(where) if where is not None else Path(__file__).resolve().parent  # default: this code's checkout
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False,
                               cwd=here)
