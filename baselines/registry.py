@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 from benchmark.core.errors import InvalidInput, unknown_choice
 
@@ -14,6 +15,27 @@ METHODS = {
     "drl": ("baselines.drl", "DRL"),
     "mdrl": ("baselines.mdrl", "MDRL"),
 }
+
+
+# The source files each method's numbers depend on, beside base.py and registry.py (unit keys hash them).
+METHOD_SOURCES = {
+    "no-tension": ("no_tension.py",),
+    "fixed": ("fixed.py",),
+    "analytic": ("analytic.py", "fixed.py"),
+    "analytic-search": ("analytic.py", "fixed.py"),
+    "drl": ("drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "mdrl": ("mdrl.py", "drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
+}
+LEARNED_METHODS = ("drl", "mdrl")  # trained on the suite's MDP (their policies set ``learned = True``)
+LEARNED_PACKAGES = ("torch", "stable_baselines3", "sb3_contrib")
+
+
+def method_sources(name: str) -> list[Path]:
+    """The files of the ``baselines`` package that the method ``name`` runs."""
+    if name not in METHODS:
+        raise unknown_choice("method", name, METHODS)
+    here = Path(__file__).resolve().parent
+    return [here / f for f in ("base.py", "registry.py", *METHOD_SOURCES[name])]
 
 
 def parse_methods(spec: str) -> list[str]:

@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         task = TaskConfig(order=args.order)
         out = Path(args.out or f"results/{args.backend}")
         specs = build_units(args.backend, study, args.episodes, args.seed, sheet, task, args.candidates, out)
-        claim(out, RESULT_FILES, [s.key() for s in specs], args.overwrite)
+        claim(out, RESULT_FILES, [s.settings_key() for s in specs], args.overwrite)
         media = media_from_args(args)  # InvalidInput: unknown camera, bad size, unwritable --record/--video
         check_writable_dir(out)
         gl_error = None

@@ -6,6 +6,7 @@ records these, so that a number can be traced to the code and settings that made
 
 from __future__ import annotations
 
+import hashlib
 import platform
 import shlex
 import subprocess
@@ -56,3 +57,13 @@ def command_line(prog: str | None = None, argv: list[str] | None = None) -> str:
         module = ".".join(Path(args[0]).with_suffix("").parts[-2:])
         args[0:1] = ["-m", module]
     return shlex.join(["python", *args])
+
+
+def source_fingerprint(paths) -> str:
+    """sha256 (16 hex digits) of the named files' contents, in a sorted order; a missing file counts as absent."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(p) for p in paths):
+        digest.update(path.as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() if path.is_file() else b"<absent>")
+        digest.update(b"\0")
+    return digest.hexdigest()[:16]

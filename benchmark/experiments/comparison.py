@@ -138,7 +138,7 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
     """
     specs = {backend: build_units(backend, study, episodes, seed, sheet, TaskConfig(), candidates, runs / backend)
              for backend in BACKEND_PAIR}
-    claim(out, COMPARE_FILES, [s.key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
+    claim(out, COMPARE_FILES, [s.settings_key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     summaries, records = {}, []
     began = time.perf_counter()
@@ -147,6 +147,7 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
                           executor=executor)
         summaries[backend] = report.summarise([r for u in units for r in u["rows"]], study.shapes, study.methods)
         records += [{"backend": backend, "shape": u["shape"], "method": u["method"], "key": u["key"],
+                     "settings_key": u["settings_key"], "git_commit": u.get("git_commit"),
                      "wall_s": u["wall_s"]} for u in units]
     taus, rho = rank_agreement(summaries, study.shapes, study.methods)
     deformation = static_check(sheet)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from baselines.registry import make_policy
+from baselines.registry import LEARNED_METHODS, make_policy
 from benchmark.core.atomic_io import write_bytes_atomic, write_json_atomic
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import CuttingTask
@@ -30,12 +30,10 @@ from benchmark.tasks.segment_order import ordered_task
 from .executor import Executor, Job, Outcome, Progress
 from .runner import UnitSpec, run_unit
 
-LEARNED = ("drl", "mdrl")  # methods whose candidate trainings are jobs of their own
-
 
 def splits(spec: UnitSpec) -> bool:
     """Whether ``spec`` runs as plan / train / finish (a learned method with a folder for its checkpoints)."""
-    return spec.method in LEARNED and bool(spec.run_dir)
+    return spec.method in LEARNED_METHODS and bool(spec.run_dir)
 
 
 def _train_sheet(spec: UnitSpec):

@@ -9,6 +9,7 @@ a changed setting gets new units and never overwrites old ones.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import sys
@@ -16,16 +17,38 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from baselines.registry import make_policy
+from baselines.registry import LEARNED_METHODS, LEARNED_PACKAGES, make_policy, method_sources
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
 from benchmark.core.errors import BenchmarkError, SimulationUnstable
+from benchmark.core.provenance import git_commit, package_version, source_fingerprint
 from benchmark.media.observers import MediaOptions, episode_name
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
 from benchmark.tasks.segment_order import ordered_task
 
 from .executor import Executor, LocalExecutor, Progress
+
+# The code every unit's numbers depend on, beside its method's own files (baselines.registry.method_sources).
+SHARED_CODE = ("core", "physics", "tasks", "envs", "experiments/runner.py", "experiments/phases.py")
+NUMERIC_PACKAGES = ("numpy", "numba", "scipy", "shapely", "mujoco")
+
+
+@functools.lru_cache(maxsize=None)
+def code_fingerprint(method: str) -> str:
+    """Fingerprint of the sources (and numerical package versions) that compute a unit of ``method``.
+
+    The benchmark's shared layers, the MuJoCo calibration, the method's own baseline files; the
+    versions of numpy, numba, scipy, shapely, mujoco, and for a learned method torch and sb3.
+    Read once per process: the code does not change while a study runs.
+    """
+    root = Path(__file__).resolve().parents[1]
+    files = [p for part in SHARED_CODE for p in ((root / part).rglob("*.py") if (root / part).is_dir()
+                                                  else [root / part])]
+    files += [root.parent / "models" / "gauze" / "calibration.json", *method_sources(method)]
+    packages = NUMERIC_PACKAGES + (LEARNED_PACKAGES if method in LEARNED_METHODS else ())
+    return source_fingerprint(files) + "-" + hashlib.sha256(
+        json.dumps({p: package_version(p) for p in packages}, sort_keys=True).encode()).hexdigest()[:8]
 
 
 @dataclass(frozen=True)
@@ -52,14 +75,18 @@ class UnitSpec:
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
-    def key(self) -> str:
-        """Hash of everything the unit's results depend on."""
+    def settings_key(self) -> str:
+        """Hash of every setting the unit's results depend on (the study a results folder holds)."""
         return self._hash(episodes=self.episodes, sheet=asdict(self.sheet),
                           train_sheet=asdict(self.train_sheet) if self.train_sheet else None)
 
+    def key(self) -> str:
+        """Hash of the settings and of the code that computes the unit: other code never reuses a unit."""
+        return self._hash(settings=self.settings_key(), code=code_fingerprint(self.method))
+
     def train_key(self) -> str:
-        """Hash of what the prepared policy depends on: units tested on other sheets share it."""
-        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet))
+        """Hash of what the prepared policy depends on (code included): units tested on other sheets share it."""
+        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet), code=code_fingerprint(self.method))
 
     def policy_dir(self) -> Path:
         """Where a learned method's checkpoints and config live (under ``run_dir``)."""
@@ -122,7 +149,8 @@ def run_unit(spec: UnitSpec) -> dict:
         row["wall_s"] = round(time.perf_counter() - began, 4)
         rows.append(row)
     describe = policy.describe() if hasattr(policy, "describe") else {}
-    return {"key": spec.key(), "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
+    return {"key": spec.key(), "settings_key": spec.settings_key(), "git_commit": git_commit(),
+            "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
             "policy": describe, "rows": rows, "media_errors": media_errors,
             "files": dict(getattr(policy, "outbox", None) or {})}

@@ -105,7 +105,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
                 specs.append(UnitSpec(backend, study.contours[shape], m, episodes, seed, sheet, task,
                                       study.method_kwargs(m, candidates), str(out), train_sheet=train))
                 owner.append(value)
-    claim(out, STUDY_FILES, [s.key() for s in specs], overwrite)
+    claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     began = time.perf_counter()
     units = run_units(specs, out, workers=workers, progress=progress, executor=executor)
@@ -122,6 +122,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     files["config.json"] = json_bytes({
         "command": command, "args": args, "values": values, "nominal": dataclasses.asdict(nominal),
         "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
+                   "settings_key": u["settings_key"], "git_commit": u.get("git_commit"),
                    "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
         "versions": versions(), "git_commit": commit,
         "wall_s_this_invocation": round(time.perf_counter() - began, 2),

@@ -61,7 +61,8 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     files["config.json"] = json_bytes({
         "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
         "task": dataclasses.asdict(task), "shapes": study.shapes, "methods": study.methods,
-        "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "order": u["order"],
+        "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "settings_key": u["settings_key"],
+                   "git_commit": u.get("git_commit"), "order": u["order"],
                    "policy": u["policy"], "prepare_s": u["prepare_s"], "wall_s": u["wall_s"]} for u in units],
         "versions": versions(), "git_commit": commit, "wall_s_this_invocation": round(wall_s, 2),
     })  # fmt: skip
