@@ -65,3 +65,18 @@ def test_compare_cli_runs_both_backends(tmp_path):
     text = (tmp_path / "cmp" / "compare.md").read_text()
     assert "| 11 |" in text and "Static deformation check" in text
     assert len(list((tmp_path / "runs" / "mujoco" / "units").iterdir())) == 2
+
+
+def test_a_tie_on_one_backend_is_no_disagreement():
+    """Analytic equals no-tension on mujoco (improvement 0.0) and is a little worse on spring: the methods are
+    not ordered the opposite way (a tie), and 0.0 has no sign: no disagreement. A strict swap is one."""
+    from benchmark.experiments.comparison import discordant
+
+    s = summaries(False)
+    s["spring"][5].update(score_mean=-42, improvement=-0.05)
+    s["mujoco"][5].update(score_mean=-40, improvement=0.0)
+    taus, rho = rank_agreement(s, [1, 2], ["no-tension", "fixed", "analytic"])
+    text = compare_markdown(s, [1, 2], ["no-tension", "fixed", "analytic"], taus, rho, [], "cmd")
+    rows = [line for line in text.splitlines() if line.startswith(("| 1 |", "| 2 |"))]
+    assert len(rows) == 2 and not any("disagree" in row for row in rows) and "disagree on 0 of 2 shapes" in text
+    assert not discordant([1, 2, 2], [1, 2, 3]) and discordant([1, 2], [2, 1])

@@ -86,6 +86,11 @@ def rank_agreement(summaries: dict[str, list[dict]], shapes: list[int], methods:
     return taus, rho
 
 
+def discordant(xs, ys) -> bool:
+    """Whether two scorings order some pair strictly the opposite way (ties on either side do not count)."""
+    return any((xs[i] - xs[j]) * (ys[i] - ys[j]) < 0 for i in range(len(xs)) for j in range(i + 1, len(xs)))
+
+
 def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command, rules: str = "") -> str:
     a, b = BACKEND_PAIR
     get = {k: {(e["shape"], e["method"]): e for e in s} for k, s in summaries.items()}
@@ -93,8 +98,9 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
     lines = [f"# Backend comparison: `{a}` vs `{b}`", "", f"Produced by: `{command}`", ""]
     lines += ([rules, ""] if rules else []) + [
              ("Scores are the 2017 grid score (-score, 0 perfect); improvements in % over no-tension. "
-              "**disagree** marks a shape where the backends order the methods differently (Kendall tau < 1) "
-              "or where one backend's improvement has the other sign."), "",
+              "**disagree** marks a shape where the backends order two methods the opposite way (one strictly "
+              "above the other on one backend, strictly below on the other; a tie on either is no disagreement) "
+              "or where the improvements have strictly opposite signs."), "",
              "| shape | " + " | ".join(f"no-tension {k}" for k in BACKEND_PAIR) + " | "
              + " | ".join(f"{m} {k}" for m in others for k in BACKEND_PAIR) + " | tau | |",
              "|" + "---|" * (3 + 2 * len(others) + 2)]
@@ -105,10 +111,11 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
         flip = False
         for m in others:
             va, vb = (get[k][(shape, m)].get("improvement", np.nan) for k in BACKEND_PAIR)
-            flip |= bool(np.isfinite(va) and np.isfinite(vb) and np.sign(va) != np.sign(vb))
+            flip |= bool(np.isfinite(va) and np.isfinite(vb) and va * vb < 0)
             cells += [report.pct(va), report.pct(vb)]
         tau = taus[shape]
-        disagree = flip or (np.isfinite(tau) and tau < 1 - 1e-9)
+        disagree = flip or discordant([get[a][(shape, m)]["score_mean"] for m in methods],
+                                      [get[b][(shape, m)]["score_mean"] for m in methods])
         disagreements += [shape] if disagree else []
         cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a", "**disagree**" if disagree else ""]
         lines.append("| " + " | ".join(cells) + " |")
@@ -124,7 +131,8 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
               + " | ".join(f"RMS displacement {k}" for k in BACKEND_PAIR) + " |",
               "|---|---|---|---|---|---|"]
     for row in deformation:
-        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | {row.get('rms_diff_fraction', float('nan')):.2f} | "
+        fraction = row.get("rms_diff_fraction", float("nan"))
+        lines.append(f"| {row['pull']} | {row['point']} | {row['rms_diff']:.2f} | {fraction:.2f} | "
                      + " | ".join(f"{row[f'rms_{k}']:.2f}" for k in BACKEND_PAIR) + " |")
     return "\n".join(lines) + "\n"
 
