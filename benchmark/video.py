@@ -22,6 +22,7 @@ from benchmark.experiments.cli import (
     add_sheet_args,
     check_at_least,
     exit_on_user_error,
+    parse_point,
     parse_size,
     sheet_config_from_args,
 )
@@ -53,16 +54,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _pinch(text: str | None) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InvalidInput(f"invalid --pinch {text!r}; valid: X,Y in sheet units, e.g. 290,150") from None
-    return x, y
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     with exit_on_user_error():
@@ -74,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         shape = parse_shapes(str(args.shape), BUILTIN_CONTOURS)
         if len(shape) != 1:
             raise InvalidInput(f"invalid --shape {args.shape!r}; valid: one contour id")
-        pinch = _pinch(args.pinch)
+        pinch = None if args.pinch is None else parse_point(args.pinch, "--pinch")
         check_at_least("--repeats", args.repeats, 1)
         for target in (args.frame, args.mp4):
             if target is not None:

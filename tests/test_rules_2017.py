@@ -123,3 +123,10 @@ def test_analytic_pinches_the_configured_point_with_no_search_and_no_limit():
 
 def test_analytic_search_chooses_like_fixed():
     assert issubclass(AnalyticSearch, Fixed) and AnalyticSearch.limited_pinch
+
+
+def test_the_registry_knows_which_methods_learn():
+    """The registry names the learned methods without importing torch; it must agree with the policies."""
+    from baselines.registry import LEARNED_METHODS, METHODS, make_policy
+
+    assert {m for m in METHODS if make_policy(m).learned} == set(LEARNED_METHODS)

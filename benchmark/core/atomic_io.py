@@ -115,10 +115,6 @@ def write_json_atomic(path: str | Path, obj) -> None:
     write_bytes_atomic(path, json_bytes(obj))
 
 
-def write_csv_atomic(path: str | Path, rows: list[dict], columns: list[str]) -> None:
-    write_bytes_atomic(path, csv_bytes(rows, columns))
-
-
 def check_writable_dir(path: str | Path) -> Path:
     """Create ``path`` if needed and prove it is writable, else raise InvalidInput."""
     path = Path(path)

@@ -1,7 +1,7 @@
 """The cutting task: the episode rules between a contour, a backend and a policy.
 
 A :class:`CuttingTask` owns the trajectory (the contour resampled and split
-into segments cut towards +x), the segment order, the fiducial points and the
+into segments cut towards -x by default), the segment order, the fiducial points and the
 schedule of one episode. An :class:`Episode` runs it step by step: at each
 step the policy sees an :class:`Observation`, returns a pinch move (dx, dy, dz)
 in sim units, and the scissors then advance ``points_per_step`` trajectory
@@ -14,6 +14,7 @@ docs/episode.md.
 
 from __future__ import annotations
 
+import collections
 import copy
 import dataclasses
 import functools
@@ -221,19 +222,17 @@ class CuttingTask:
             steps += [Step(position, index, pts[s:s + k]) for s in range(0, len(pts), k)]
         return steps
 
-    def score_parts(self, state) -> metrics.GridScoreParts:
-        """Every count of the 2017 grid score of a final sheet state."""
-        return metrics.grid_score_parts(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
-                                        radius=self.config.cut_radius_at)
-
-    def score(self, state) -> float:
-        """The reported grid score of a final sheet state; a leak scores ``metrics.LEAK_SCORE``.
+    def grade(self, state) -> tuple[float, bool]:
+        """(reported grid score, leak) of a final sheet state; a leak scores ``metrics.LEAK_SCORE``.
 
         A task cutting only some segments (MDRL's local training) leaves the contour open, so its
         fills always meet: it is scored by the plain formula and never called a leak.
         """
-        parts = self.score_parts(state)
-        return parts.reported if self.cuts_whole_contour else parts.raw
+        parts = metrics.grid_score_parts(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
+                                         radius=self.config.cut_radius_at)
+        if not self.cuts_whole_contour:
+            return parts.raw, False
+        return parts.reported, parts.leak
 
     @property
     def cuts_whole_contour(self) -> bool:
@@ -254,8 +253,13 @@ class Episode:
         self.limited = True  # pinch moves past config.max_pinch_displacement are refused (run() asks the policy)
         self.steps = task.schedule()
         positions = [s.segment_position for s in self.steps]
-        self._segment_step = [positions[:k].count(p) for k, p in enumerate(positions)]
-        self._segment_steps = [positions.count(p) for p in positions]
+        counts = collections.Counter(positions)  # linear: a scripted schedule has one step per point
+        seen: collections.Counter = collections.Counter()
+        self._segment_step = []
+        for p in positions:
+            self._segment_step.append(seen[p])
+            seen[p] += 1
+        self._segment_steps = [counts[p] for p in positions]
         self._directions = [self._direction(s) for s in self.steps]
         self._rest = backend.state().rest  # (N, 3) fixed for the backend's life
         self._fiducials_rest = self._rest[task.fiducial_ids]
@@ -347,9 +351,7 @@ class Episode:
 
     def result(self, with_state: bool = True) -> EpisodeResult:
         state = self.backend.state()
-        parts = self.task.score_parts(state)
-        leak = parts.leak and self.task.cuts_whole_contour
-        score = parts.reported if self.task.cuts_whole_contour else parts.raw
+        score, leak = self.task.grade(state)
         cut_path = None
         symdiff = float("nan")
         if self.track:
