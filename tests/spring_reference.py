@@ -9,29 +9,35 @@ from __future__ import annotations
 import math
 
 
-def python_update(pos, prev, fixed, alive, cut, own, rest, cfg, scissors, noise=None):
-    """One update in place on lists/arrays; ``own``/``rest`` are (N, 2) [upper, left]."""
+def python_update(pos, prev, fixed, alive, cut, own, rest, cfg, scissors, noise=None, order=None):
+    """One update in place on lists/arrays; ``own``/``rest`` are (N, 2) [upper, left].
+
+    ``order``: the springs as (vertex, 0 upper | 1 left) pairs in the order to resolve them
+    (default: row by row, upper then left).
+    """
     rows, cols = cfg.rows, cfg.cols
     n = rows * cols
     tear = cfg.tear_length_at
+    if order is None:
+        order = [(v, s) for v in range(n) for s in (0, 1)]
     for _ in range(cfg.relax_passes):
-        for v in range(n):
-            for s, b in ((0, v - cols), (1, v - 1)):
-                if not own[v][s]:
-                    continue
-                d = [pos[v][k] - pos[b][k] for k in range(3)]
-                length = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-                if length * length > tear * tear:
-                    own[v][s] = False
-                    continue
-                if length == 0:
-                    continue
-                f = (rest[v][s] - length) / length * (0.5 * cfg.elasticity)
-                for k in range(3):
-                    if not fixed[v]:
-                        pos[v][k] += d[k] * (f * 1.0)
-                    if not fixed[b]:
-                        pos[b][k] -= d[k] * (f * 1.0)
+        for v, s in order:
+            b = v - cols if s == 0 else v - 1
+            if not own[v][s]:
+                continue
+            d = [pos[v][k] - pos[b][k] for k in range(3)]
+            length = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            if length * length > tear * tear:
+                own[v][s] = False
+                continue
+            if length == 0:
+                continue
+            f = (rest[v][s] - length) / length * (0.5 * cfg.elasticity)
+            for k in range(3):
+                if not fixed[v]:
+                    pos[v][k] += d[k] * (f * 1.0)
+                if not fixed[b]:
+                    pos[b][k] -= d[k] * (f * 1.0)
     for v in range(n):
         if fixed[v]:
             continue

@@ -172,6 +172,7 @@ def test_sampled_frequencies_match_the_probabilities(task_backend):
     obs = Episode(*task_backend).reset(0, pinch_point=policy.pinch_point)
     state = state_vector(obs).astype(np.float32)
     probs = policy.model.policy.get_distribution(torch.as_tensor(state)[None]).distribution.probs[0].detach().numpy()
+    probs = probs.astype(np.float64)
     policy.start_episode(0)
     n = 2000
     counts = np.bincount([policy.sample(state) for _ in range(n)], minlength=len(probs))

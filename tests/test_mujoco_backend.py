@@ -38,7 +38,7 @@ def test_settled_sheet_sags_like_the_2017_sheet_and_stays_clean():
 
 
 def test_gravity_of_the_config_is_used():
-    flat = settled(gravity=0.0).state()
+    flat = settled(gravity=0.0, variation="fixed").state()
     assert np.abs(flat.positions - flat.rest).max() < 1e-9
 
 

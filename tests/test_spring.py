@@ -114,8 +114,12 @@ def test_walls_reflect():
 
 @pytest.mark.parametrize("pinned_velocity", [True, False])
 @pytest.mark.parametrize("cut_pinned", [True, False])
-def test_kernel_matches_the_per_vertex_python_rules(pinned_velocity, cut_pinned):
-    cfg = SheetConfig(rows=6, cols=7, noise_sigma=0.5, pinned_velocity=pinned_velocity, cut_pinned=cut_pinned)
+@pytest.mark.parametrize("variation", ["fixed", "seeded"])
+def test_kernel_matches_the_per_vertex_python_rules(pinned_velocity, cut_pinned, variation):
+    """The kernel follows the rules line by line: in the reference order ("fixed", bit for bit the
+    row-by-row order through the anti-diagonal sweep) and in the seed's drawn spring order ("seeded")."""
+    cfg = SheetConfig(rows=6, cols=7, noise_sigma=0.5, pinned_velocity=pinned_velocity, cut_pinned=cut_pinned,
+                      variation=variation)
     b = SpringBackend(cfg)
     b.reset(3)
     rng = np.random.default_rng(1)
@@ -125,6 +129,8 @@ def test_kernel_matches_the_per_vertex_python_rules(pinned_velocity, cut_pinned)
     assert b.move_pinch(4.0, -3.0, 2.0)  # a held patch with a velocity of its own (pinned_velocity)
     ref = {k: getattr(b, k).copy() for k in ("pos", "prev", "alive", "cut", "own")}
     ref["rest"], ref["fixed"] = b._rest.copy(), b.fixed.copy()
+    order = None if b.order is None else [divmod(int(code), 2) for code in b.order]
+    assert (order is None) == (variation == "fixed")
     noise_rng = np.random.default_rng(3)
     for k in range(30):
         scissors = (450.0, 434.0) if k < 15 else (290.0, 242.0) if k < 22 else (130.0, 50.0)  # then pinch, clips
@@ -132,7 +138,7 @@ def test_kernel_matches_the_per_vertex_python_rules(pinned_velocity, cut_pinned)
         b.update()
         noise = noise_rng.normal(0.0, cfg.noise_sigma, b.pos.shape)
         python_update(ref["pos"], ref["prev"], ref["fixed"], ref["alive"], ref["cut"], ref["own"], ref["rest"],
-                      cfg, scissors, noise)
+                      cfg, scissors, noise, order=order)
     np.testing.assert_allclose(b.pos, ref["pos"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(b.own, ref["own"])
     np.testing.assert_array_equal(b.alive, ref["alive"])

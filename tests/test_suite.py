@@ -141,7 +141,7 @@ def test_hold_still_scores_as_the_study_episode():
             return np.zeros(3)
 
     episode = Episode(env.task.cutting, env.physics.episode.backend, track_cut_path=False)
-    assert timestep.reward == episode.run(Hold(), seed=0).score
+    assert timestep.reward == episode.run(Hold(), seed=env.task.episode_seed).score
     assert np.isfinite(random_score)
 
 

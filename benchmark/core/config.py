@@ -17,6 +17,7 @@ from .errors import InvalidInput, unknown_choice
 
 CLIP_RULES = ("edges", "corners")
 CUT_RULES = ("owned", "all")
+VARIATIONS = ("seeded", "fixed")
 REFERENCE_SPACING = 20.0  # spacing of the 2017 mesh; radii below are given at it
 MIN_RESOLUTION, MAX_RESOLUTION = 3, 64  # above 64 x 64 the 2017 grid score can leak on a built-in (heart, 100 x 100)
 
@@ -52,6 +53,9 @@ class SheetConfig:
     cut_rule: str = "owned"  # "owned": a cut vertex loses its own springs (2017); "all": every spring touching it
     pinned_velocity: bool = True  # held vertices keep their x, y Verlet velocity, so a pinch move drifts on (2017)
     cut_pinned: bool = True  # the scissors cut clipped and pinched vertices too (2017); False: they are uncuttable
+    # "seeded": the episode seed draws the run-to-run variation of the 2017 runs (spring: the order the springs
+    # are resolved in; mujoco: a jitter of the rest positions; docs/simulator.md); "fixed": one exact replay
+    variation: str = "seeded"
 
     def __post_init__(self):
         for name in ("rows", "cols"):
@@ -64,6 +68,8 @@ class SheetConfig:
             raise unknown_choice("clip rule", self.clip, CLIP_RULES)
         if self.cut_rule not in CUT_RULES:
             raise unknown_choice("cut rule", self.cut_rule, CUT_RULES)
+        if self.variation not in VARIATIONS:
+            raise unknown_choice("variation", self.variation, VARIATIONS)
         for name in ("noise_sigma", "dt", "span", "relax_passes", "settle_updates"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:

@@ -9,6 +9,7 @@ else. Vertices are numbered row-major: index ``i * cols + j`` is row i, col j.
 from __future__ import annotations
 
 import abc
+import collections
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,9 +106,11 @@ class Backend(abc.ABC):
     def reset(self, seed: int | None = None) -> None:
         """Put the sheet at rest, uncut and unpinched; seed the process-noise stream."""
 
+    SETTLED_CACHE_SIZE = 256  # settled sheets kept per backend class (seeded variation: one per episode seed)
+
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        cls._settled_cache = {}  # settle key -> snapshot, one cache per backend class
+        cls._settled_cache = collections.OrderedDict()  # settle key -> snapshot, least recently used first
 
     def settle(self) -> None:
         """Run ``config.settle_updates`` updates with the scissors lifted (a current pinch stays).
@@ -119,16 +122,20 @@ class Backend(abc.ABC):
         key = self._settle_key()
         cacheable = self.config.noise_sigma == 0 and self.updates == 0 and not self.pinched.any()
         if cacheable and key in self._settled_cache:
+            self._settled_cache.move_to_end(key)
             self._restore(self._settled_cache[key])
             return
         scissors, self._scissors = self._scissors, None
         for _ in range(self.config.settle_updates):
             self.update()
         self._scissors = scissors
-        if cacheable:
+        if cacheable and key is not None:
             self._settled_cache[key] = self._snapshot()
+            while len(self._settled_cache) > self.SETTLED_CACHE_SIZE:
+                self._settled_cache.popitem(last=False)
 
     def _settle_key(self):
+        """What a settled sheet depends on (None: not cacheable, e.g. an unseeded variation)."""
         return self.config
 
     @abc.abstractmethod

@@ -47,6 +47,10 @@ _MODEL_CACHE: dict[tuple[SheetConfig, MujocoOptions], tuple[mujoco.MjModel, Shee
 PINCH_ALPHA = 0.35  # opacity of the pinch sphere while it holds the sheet
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _FLAGS = ("intact", "cut", "alive")
+# sim units per coordinate (x, y, z) of the seeded jitter: two seeded spring orders' settled 25 x 25 sheets differ
+# by 0.56 units RMS in the plane and 0.16 in z (tools: see docs/simulator.md), i.e. 2 sigma_xy and sqrt(2) sigma_z
+JITTER_SIGMA = np.array([0.28, 0.28, 0.11])
+JITTER_STREAM = 0x5EED0
 _WARNING_NAMES = {int(w): w.name for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"}
 
 
@@ -117,6 +121,7 @@ class MujocoBackend(Backend):
         self._pos = None
         self._springs_changed = True  # removal runs at the first update (vertex (0, 0) owns no spring)
         self._rng = np.random.default_rng(seed)
+        self._seed = seed
         self._apply_edges()
         self._apply_alive()
         self.set_scissors(None, None)
@@ -124,6 +129,24 @@ class MujocoBackend(Backend):
 
     def _settle_key(self):
         return (self.config, self.options)
+
+    def settle(self) -> None:
+        """The settle of :meth:`Backend.settle`, then (variation "seeded") the seed's jitter of the sheet.
+
+        MuJoCo's solver is global, so no resolution order varies between runs; the stand-in for the
+        2017 run-to-run variation is a seeded Gaussian offset of every free vertex of the settled sheet,
+        :data:`JITTER_SIGMA` per coordinate: the spread by which two seeded spring orders' settled
+        sheets differ (docs/simulator.md).
+        """
+        fresh = self.updates == 0 and not self.pinched.any()
+        super().settle()
+        if fresh and self.config.variation == "seeded":
+            rng = np.random.default_rng(None if self._seed is None else [JITTER_STREAM, self._seed])
+            jitter = rng.normal(0.0, 1.0, (self.config.n_vertices, 3)) * JITTER_SIGMA
+            moved = self.alive & ~self.clipped
+            self.data.qpos[self._free_dofs(moved)] += jitter[moved] * SCALE
+            self._pos = None
+            mujoco.mj_forward(self.model, self.data)
 
     def _snapshot(self) -> dict:
         state = np.empty(mujoco.mj_stateSize(self.model, _STATE_SPEC))

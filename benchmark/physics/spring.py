@@ -18,6 +18,7 @@ from . import spring_kernel
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 
 _STATE_ARRAYS = ("pos", "prev", "alive", "cut", "own")
+ORDER_STREAM = 0x5EED0  # entropy tag of the spring-order stream, apart from the noise stream of the same seed
 
 
 class SpringBackend(Backend):
@@ -41,6 +42,7 @@ class SpringBackend(Backend):
              0.0, 0.0, cfg.cut_radius_at**2, *cfg.wall_lo, *cfg.wall_hi], dtype=np.float64,
         )  # fmt: skip
         self._no_noise = np.zeros((0, 3))
+        self._spring_codes = np.flatnonzero(self._has_spring.ravel()).astype(np.int64)  # 2 v + s, reference order
         self.reset(0)
 
     # -- lifecycle -----------------------------------------------------------------
@@ -56,6 +58,16 @@ class SpringBackend(Backend):
         self._displacement = np.zeros(3)
         self._scissors: tuple[float, float] | None = None
         self._rng = np.random.default_rng(seed)
+        self._seed = seed
+        self.order = None  # the reference order (variation "fixed")
+        if self.config.variation == "seeded":  # the 2017 set order: a permutation drawn from the episode seed
+            order_rng = np.random.default_rng(None if seed is None else [ORDER_STREAM, seed])
+            self.order = order_rng.permutation(self._spring_codes)
+
+    def _settle_key(self):
+        if self.order is None:
+            return self.config
+        return None if self._seed is None else (self.config, self._seed)
 
     def _snapshot(self) -> dict:
         snap = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
@@ -113,7 +125,7 @@ class SpringBackend(Backend):
         status = spring_kernel.step(
             self.pos, self.prev, self.fixed, self._free, self.alive, self.cut, self.own, self._rest,
             self._ints, self._floats, self._scissors is not None, cfg.cut_rule == "all", noise,
-            cfg.cut_pinned, cfg.pinned_velocity,
+            cfg.cut_pinned, cfg.pinned_velocity, self.order,
         )  # fmt: skip
         self.updates += 1
         if status != spring_kernel.OK:

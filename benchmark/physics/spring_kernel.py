@@ -16,6 +16,13 @@ sweeping anti-diagonals ``t = j + 2 r`` visits every spring after all the
 springs it depends on in the reference order and before all that depend on
 it: the floating-point operations, and so the results, are identical bit for
 bit, while the springs of one sweep are independent and overlap in the CPU.
+
+Seeded order (the default, ``SheetConfig.variation = "seeded"``). The 2017 code
+resolved its springs in the iteration order of a Python set, which differs from
+run to run, so identical runs scored differently. :func:`relax_ordered` resolves
+the springs in a given permutation instead (``order``: spring codes ``2 v + s``),
+which the backend draws from the episode seed: repeats differ as the 2017 runs
+did, and the same seed replays the same episode.
 """
 
 from __future__ import annotations
@@ -61,6 +68,37 @@ def relax(pos, free, own, rest, rows, cols, passes, elasticity, tear_length):
                         pos[b, 0] -= dx * fb
                         pos[b, 1] -= dy * fb
                         pos[b, 2] -= dz * fb
+
+
+@njit(cache=True, fastmath={"contract"})
+def relax_ordered(pos, free, own, rest, order, cols, passes, elasticity, tear_length):
+    """As :func:`relax`, the springs resolved in the order of ``order`` (K,) int64 codes ``2 v + s``."""
+    tear2 = tear_length * tear_length
+    half_e = 0.5 * elasticity
+    for _ in range(passes):
+        for code in order:
+            a = code >> 1
+            s = code & 1
+            if not own[a, s]:
+                continue
+            b = a - cols + s * (cols - 1)
+            dx = pos[a, 0] - pos[b, 0]
+            dy = pos[a, 1] - pos[b, 1]
+            dz = pos[a, 2] - pos[b, 2]
+            length2 = dx * dx + dy * dy + dz * dz
+            if length2 > tear2:
+                own[a, s] = False
+            elif length2 > 0.0:
+                length = math.sqrt(length2)
+                f = (rest[a, s] - length) / length * half_e
+                fa = f * free[a]
+                fb = f * free[b]
+                pos[a, 0] += dx * fa
+                pos[a, 1] += dy * fa
+                pos[a, 2] += dz * fa
+                pos[b, 0] -= dx * fb
+                pos[b, 1] -= dy * fb
+                pos[b, 2] -= dz * fb
 
 
 @njit(cache=True)
@@ -145,7 +183,7 @@ def _remove_and_perturb(pos, fixed, alive, own, noise):
 
 @njit(cache=True)
 def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_on, cut_all, noise,
-         cut_pinned=True, pinned_velocity=True):
+         cut_pinned=True, pinned_velocity=True, order=None):
     """Advance the mesh by one update in place; return OK or NON_FINITE.
 
     Args:
@@ -159,9 +197,14 @@ def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_o
         noise: (N, 3) float64 added to free alive vertices, or a (0, 3) array for none.
         cut_pinned: the scissors cut held vertices too (2017).
         pinned_velocity: held vertices keep their x, y velocity (2017).
+        order: (K,) int64 spring codes ``2 v + s`` in the order to resolve them, or None for the
+            reference (row by row) order.
     """
     rows, cols, passes = ints[0], ints[1], ints[2]
-    relax(pos, free, own, rest, rows, cols, passes, floats[0], floats[1])
+    if order is None:
+        relax(pos, free, own, rest, rows, cols, passes, floats[0], floats[1])
+    else:
+        relax_ordered(pos, free, own, rest, order, cols, passes, floats[0], floats[1])
     _walls(pos, fixed, floats[9:12], floats[12:15])
     _integrate(pos, prev, fixed, alive, cut, own, cols, floats[2], floats[3], floats[4], floats[5],
                scissors_on, floats[6], floats[7], floats[8], cut_all, cut_pinned, pinned_velocity)

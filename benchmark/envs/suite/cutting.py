@@ -65,6 +65,7 @@ class CuttingSuiteTask(control.Task):
         self.media = media
         self._observer = None
         self._episodes = 0
+        self.episode_seed: int | None = None
         cfg = task.config
         lo, hi = position_bounds(cfg)
         n = task.task_config.n_fiducials
@@ -89,6 +90,7 @@ class CuttingSuiteTask(control.Task):
     # -- episode -------------------------------------------------------------------------
     def initialize_episode(self, physics: Physics) -> None:
         seed = int(self._random.randint(2**31 - 1))
+        self.episode_seed = seed  # the backend seed of this episode (its run-to-run variation and noise)
         self._score = None
         self.close_media()
         physics.start_episode(seed, self.pinch)
