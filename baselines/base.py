@@ -13,7 +13,24 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from benchmark.tasks.episode import CuttingTask, Observation
+from benchmark.tasks.episode import CuttingTask, Episode, Observation
+
+
+def evaluate(episode: Episode, policy, seeds: list[int]) -> dict:
+    """A policy's selection record over the episodes of ``seeds`` (:func:`benchmark.core.seeds.selection_seeds`):
+    ``score`` the mean grid score, ``leaks`` how many leaked, ``scores`` each episode's."""
+    results = [episode.run(policy, seed=s) for s in seeds]
+    return {"score": float(np.mean([r.score for r in results])), "leaks": int(sum(r.leak for r in results)),
+            "scores": [float(r.score) for r in results]}
+
+
+def selection_rank(record: dict) -> tuple[int, float]:
+    """Sort key of a candidate's :func:`evaluate` record: fewest leaking episodes first, then the mean score.
+
+    A leak scores ``metrics.LEAK_SCORE`` but is never preferred to a cut that does not leak, as in
+    ``EpisodeResult.rank``.
+    """
+    return (-record["leaks"], record["score"])
 
 
 @runtime_checkable

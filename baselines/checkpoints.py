@@ -38,7 +38,9 @@ WEIGHTS_NAME = "policy.pth"  # checkpoint member: the policy's state_dict (torch
 FORMAT = "baselines.drl/2"  # drl_meta.json + policy.pth
 FORMATS = ("baselines.drl/1", FORMAT)  # /1: the full sb3 zip of earlier runs; only its two members above are read
 META_KEYS = ("task", "contour_id", "pinch_point", "action", "hyperparams", "seed", "fiducial_ids", "backend")
-META_OPTIONAL = ("format", "train_s", "segment")  # segment: MDRL's locally trained candidates
+META_OPTIONAL = ("format", "train_s", "segment", "curve")  # segment: MDRL's locally trained candidates
+MAX_CURVE = 10_000  # learning-curve points stored with a checkpoint (one per TRPO iteration)
+UNCHECKED = ("format", "train_s", "curve")  # what training produced, not what it was asked to do
 MAX_FILE_BYTES = 256 * 2**20  # a checkpoint file (ours: about 30 KB with the 32 x 32 nets)
 MAX_MEMBERS = 64  # zip entries of a checkpoint (the old sb3 zips have 7)
 MAX_META_BYTES = 2**20
@@ -119,6 +121,8 @@ def _check_meta(meta) -> None:
             isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in point),
         "action": meta["action"] in ACTIONS, "segment": integer(meta.get("segment", 0)),
         "hyperparams": isinstance(meta["hyperparams"], dict),
+        "curve": isinstance(meta.get("curve", []), list) and len(meta.get("curve", [])) <= MAX_CURVE and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in meta.get("curve", [])),
     }  # fmt: skip
     bad = [key for key, ok in checks.items() if not ok]
     if bad:
@@ -150,7 +154,7 @@ def check_task(path: str | Path, meta: dict, task: CuttingTask, expect: dict | N
     """InvalidInput unless ``meta`` was trained for ``task`` (contour, fiducials) and matches ``expect``.
 
     ``expect``: the metadata the caller would train with (pinch point, action, hyperparameters, seed, ...);
-    every key but ``format`` and ``train_s`` must be equal.
+    every key but :data:`UNCHECKED` (``format``, ``train_s``, ``curve``) must be equal.
     """
     want = (meta["contour_id"], meta["fiducial_ids"], meta["task"])
     have = (task.contour.id, task.fiducial_ids.tolist(), suite.task_name_of(task.contour))
@@ -161,7 +165,7 @@ def check_task(path: str | Path, meta: dict, task: CuttingTask, expect: dict | N
     if expect is not None:
         expect = json.loads(json.dumps(expect))
         stored, wanted = _flat(meta), _flat(expect)
-        for key in sorted((set(stored) | set(wanted)) - {"format", "train_s"}):
+        for key in sorted((set(stored) | set(wanted)) - set(UNCHECKED)):
             if stored.get(key) != wanted.get(key):
                 raise _refuse(Path(path), f"was trained with {key} {stored.get(key)!r}, not the expected "
                               f"{wanted.get(key)!r}", "a checkpoint of the same settings")

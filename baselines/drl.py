@@ -30,6 +30,7 @@ import torch
 from sb3_contrib import TRPO
 
 from benchmark.core.atomic_io import json_bytes, write_bytes_atomic
+from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, selection_seeds
 from benchmark.core.errors import BenchmarkError, InvalidInput, unknown_choice
 from benchmark.core.provenance import command_line, package_version
 from benchmark.envs import suite
@@ -38,27 +39,29 @@ from benchmark.envs.suite.cutting import ACTIONS, action_to_move
 from benchmark.tasks.candidates import sample_candidates
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
-from .base import ScriptedPolicy
+from .base import ScriptedPolicy, evaluate, selection_rank
 from .checkpoints import check_task, checkpoint_bytes, load_checkpoint, read_meta
 from .trpo import HYPERPARAMS, load_hyperparams, train
 
 
-def candidate_seed(seed: int, contour_id: int, index: int) -> int:
-    """Training seed of candidate ``index``: distinct per (run seed, contour, candidate)."""
-    return int(np.random.SeedSequence([seed, contour_id, index]).generate_state(1)[0])
+def candidate_seed(seed: int, contour_id: int, index: int, train_seed: int = 0) -> int:
+    """TRPO seed of candidate ``index``: distinct per (run seed, contour, candidate, training seed)."""
+    return int(np.random.SeedSequence([seed, contour_id, index, train_seed]).generate_state(1)[0])
 
 
-def train_candidate(task: CuttingTask, backend, meta: dict) -> tuple[TRPO, float]:
-    """(the TRPO policy of one candidate, trained as its ``meta`` says, the seconds it took)."""
+def train_candidate(task: CuttingTask, backend, meta: dict) -> tuple[TRPO, float, list[float]]:
+    """(the TRPO policy of one candidate, trained as its ``meta`` says, the seconds it took, its learning curve)."""
     began = time.perf_counter()
-    model = train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"], meta["action"])
-    return model, round(time.perf_counter() - began, 3)
+    model, curve = train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"],
+                         meta["action"])
+    return model, round(time.perf_counter() - began, 3), curve
 
 
 def candidate_checkpoint(task: CuttingTask, backend, meta: dict) -> bytes:
     """Train one candidate and return its checkpoint's bytes (a worker's job: the driver writes the file)."""
-    model, train_s = train_candidate(task, backend, meta)
-    return checkpoint_bytes(model, {**meta, "train_s": train_s})
+    model, train_s, curve = train_candidate(task, backend, meta)
+    return checkpoint_bytes(model, {**meta, "train_s": train_s, "curve": curve})
+
 
 
 class DRL(ScriptedPolicy):
@@ -66,7 +69,11 @@ class DRL(ScriptedPolicy):
 
     Args:
         n_candidates: candidate pinch points to train (30 in the study).
-        seed: run seed (candidates, training seeds, evaluation episode).
+        seed: run seed (candidates, TRPO seeds, selection episodes).
+        train_seed: the training seed: another one samples other candidates and trains them with other
+            TRPO seeds (a study trains each contour with several), judged on the same selection episodes.
+        selection_episodes: episodes (seeds disjoint from the test seeds, :mod:`benchmark.core.seeds`) on which
+            each candidate is scored; the best mean score among the candidates with the fewest leaks is kept.
         action: "discrete" (the 2017 action set) or "continuous" (planar move).
         hyperparams: YAML file of TRPO settings (default: baselines/hyperparams/trpo.yml).
         overrides: settings that override the file's (e.g. {"iterations": 2} for a smoke test).
@@ -78,7 +85,8 @@ class DRL(ScriptedPolicy):
     learned = True
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete",
-                 hyperparams: str | Path | None = None, overrides: dict | None = None, greedy: bool = False):
+                 hyperparams: str | Path | None = None, overrides: dict | None = None, greedy: bool = False,
+                 train_seed: int = 0, selection_episodes: int = DEFAULT_SELECTION_EPISODES):
         super().__init__()
         if action not in ACTIONS:
             raise unknown_choice("action", action, ACTIONS)
@@ -86,8 +94,13 @@ class DRL(ScriptedPolicy):
             raise InvalidInput(f"invalid n_candidates {n_candidates!r}; valid: integers >= 1")
         if not isinstance(greedy, bool):
             raise InvalidInput(f"invalid greedy {greedy!r}; valid: true or false")
+        for name, value in (("train_seed", train_seed), ("selection_episodes", selection_episodes)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < (name == "selection_episodes"):
+                raise InvalidInput(f"invalid {name} {value!r}; valid: integers >= {int(name == 'selection_episodes')}")
         self.n_candidates = n_candidates
         self.seed = seed
+        self.train_seed = train_seed
+        self.selection_episodes = selection_episodes
         self.action = action
         self.greedy = greedy
         self.hyperparams = hyperparams
@@ -119,15 +132,15 @@ class DRL(ScriptedPolicy):
             return
         params, metas = self._plan(task, backend.name)
         evaluation = Episode(task, backend, track_cut_path=False)
+        seeds = selection_seeds(self.seed, self.selection_episodes)
         self.candidates, best = [], None
         for index, meta in enumerate(metas):
             point = tuple(meta["pinch_point"])
             model, record = self._candidate(task, backend, index, meta)
             self.model, self.point, self.meta = model, point, meta
-            result = evaluation.run(self, seed=self.seed)
-            record["score"], record["leak"] = float(result.score), bool(result.leak)
+            record.update(evaluate(evaluation, self, seeds))
             self.candidates.append(record)
-            if best is None or _rank(record) > _rank(best[0]):  # a leaking cut is never preferred
+            if best is None or selection_rank(record) > selection_rank(best[0]):  # a leaking cut is never preferred
                 best = (record, model, point, meta)
             self._write_config(params, best[0])
         record, self.model, self.point, self.meta = best
@@ -138,14 +151,14 @@ class DRL(ScriptedPolicy):
         """(TRPO settings, the checkpoint metadata of every candidate): what ``prepare`` trains, in order."""
         name = suite.task_name_of(task.contour)
         params = load_hyperparams(name, self.hyperparams, self.overrides)
-        rng = np.random.default_rng([self.seed, task.contour.id])
+        rng = np.random.default_rng([self.seed, task.contour.id, self.train_seed])
         points = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
         if not len(points):
             raise InvalidInput(f"contour {task.contour.id} leaves no room for a pinch point; valid: a contour "
                                "with sheet outside its band")
         return params, [{"task": name, "contour_id": task.contour.id, "pinch_point": [float(x), float(y)],
                          "action": self.action, "hyperparams": params,
-                         "seed": candidate_seed(self.seed, task.contour.id, index),
+                         "seed": candidate_seed(self.seed, task.contour.id, index, self.train_seed),
                          "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
                         for index, (x, y) in enumerate(points)]
 
@@ -164,20 +177,23 @@ class DRL(ScriptedPolicy):
         if path is not None and path.is_file():
             try:
                 model, stored = load_checkpoint(path, task, backend, expect=meta)
-                return model, {**record, "resumed": True, "train_s": float(stored.get("train_s", 0.0))}
+                return model, {**record, "resumed": True, "train_s": float(stored.get("train_s", 0.0)),
+                               "curve": list(stored.get("curve", []))}
             except BenchmarkError:
                 pass  # a stale, broken or foreign checkpoint is trained again and overwritten
-        model, train_s = train_candidate(task, backend, meta)
+        model, train_s, curve = train_candidate(task, backend, meta)
         if path is not None:
-            self._put(path, checkpoint_bytes(model, {**meta, "train_s": train_s}))
-        return model, {**record, "resumed": False, "train_s": train_s}
+            self._put(path, checkpoint_bytes(model, {**meta, "train_s": train_s, "curve": curve}))
+        return model, {**record, "resumed": False, "train_s": train_s, "curve": curve}
 
     def _write_config(self, params: dict, best: dict) -> None:
         if self.run_dir is None:
             return
         self._put(Path(self.run_dir) / "config.json", json_bytes({
             "method": self.name, "command": command_line(),
-            "args": {"n_candidates": self.n_candidates, "seed": self.seed, "action": self.action, "greedy": self.greedy,
+            "args": {"n_candidates": self.n_candidates, "seed": self.seed, "train_seed": self.train_seed,
+                     "selection_seeds": selection_seeds(self.seed, self.selection_episodes),
+                     "action": self.action, "greedy": self.greedy,
                      "hyperparams": str(self.hyperparams or HYPERPARAMS), "overrides": self.overrides},
             "hyperparams": params, "candidates": self.candidates, "best": best,
             "versions": {"torch": torch.__version__, "sb3_contrib": package_version("sb3_contrib"),
@@ -226,10 +242,18 @@ class DRL(ScriptedPolicy):
         space = self.model.action_space
         return np.clip(drawn, space.low, space.high)
 
+    def learning_curves(self) -> list[dict]:
+        """Every trained candidate's learning curve: {candidate, pinch_x, pinch_y, chosen, curve}."""
+        best = max(self.candidates, key=selection_rank)["index"] if self.candidates else None
+        return [{"candidate": c["index"], "segment": None, "pinch_x": c["pinch_x"], "pinch_y": c["pinch_y"],
+                 "chosen": c["index"] == best, "curve": c.get("curve", [])} for c in self.candidates]
+
     def describe(self) -> dict:
         out = super().describe()
-        best = max(self.candidates, key=_rank) if self.candidates else {}
-        out.update(candidate=best.get("index"), eval_score=best.get("score"), action=self.action, greedy=self.greedy,
+        best = max(self.candidates, key=selection_rank) if self.candidates else {}
+        out.update(candidate=best.get("index"), selection_score=best.get("score"), train_seed=self.train_seed,
+                   selection_seeds=selection_seeds(self.seed, self.selection_episodes),
+                   action=self.action, greedy=self.greedy,
                    n_candidates=len(self.candidates), train_s=round(sum(c["train_s"] for c in self.candidates), 2),
                    resumed=sum(c["resumed"] for c in self.candidates),
                    checkpoint=None if self.run_dir is None else str(Path(self.run_dir) / "best.zip"))
@@ -256,7 +280,3 @@ class DRL(ScriptedPolicy):
             policy.prepare(task, backend)
         return policy
 
-
-def _rank(record: dict) -> tuple[bool, float]:
-    """Selection key of a candidate's evaluation (as ``EpisodeResult.rank``): no leak first, then the score."""
-    return (not record.get("leak", False), record["score"])

@@ -20,6 +20,11 @@
    random subset of that size (always containing each segment's best fixed candidate paired
    with every trained policy) is tried. The paper tries all.
 
+Every choice is made on selection episodes, whose seeds are disjoint from the test seeds
+(:mod:`benchmark.core.seeds`): a segment's best fixed candidate by its mean score over them;
+the combinations in two rounds: each on the first selection episode, then the ``shortlist``
+best of them on all (fewest leaks, then the best mean score, wins).
+
 The trained policy samples its moves (seeded per episode) unless ``greedy=True``, as
 :class:`baselines.drl.DRL`; the combinations are scored in the same rollout mode.
 
@@ -38,14 +43,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from benchmark.core.atomic_io import json_bytes, write_bytes_atomic
-from benchmark.core.errors import BenchmarkError
+from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, selection_seeds
 from benchmark.envs import suite
 from benchmark.physics.base import clip_mask, rest_grid
 from benchmark.tasks.candidates import band_width
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
 from . import drl
-from .base import ScriptedPolicy
+from .base import ScriptedPolicy, evaluate, selection_rank
 from .trpo import load_hyperparams
 
 
@@ -112,8 +118,16 @@ class MDRL(ScriptedPolicy):
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete", hyperparams=None,
                  overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10,
-                 greedy: bool = False):
+                 greedy: bool = False, train_seed: int = 0, selection_episodes: int = DEFAULT_SELECTION_EPISODES,
+                 shortlist: int = 10):
         super().__init__()
+        for name, value, low in (("train_seed", train_seed, 0), ("selection_episodes", selection_episodes, 1),
+                                 ("shortlist", shortlist, 1)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise InvalidInput(f"invalid {name} {value!r}; valid: integers >= {low}")
+        self.train_seed, self.selection_episodes, self.shortlist = train_seed, selection_episodes, shortlist
+        self.local_records: list[dict] = []  # the trained candidates of the last segment (index, curve, ...)
+        self._chosen_local: int | None = None
         self.n_candidates, self.few_candidates = n_candidates, few_candidates
         self.seed, self.action, self.greedy = seed, action, greedy
         self.hyperparams, self.overrides = hyperparams, dict(overrides or {})
@@ -127,7 +141,7 @@ class MDRL(ScriptedPolicy):
         """Steps 1-2: the candidates of every segment in cutting order, and the rng that goes on to step 4."""
         order = task.order
         per_segment = self.few_candidates if len(order) > 2 else self.n_candidates
-        rng = np.random.default_rng([self.seed, task.contour.id, 7])
+        rng = np.random.default_rng([self.seed, task.contour.id, 7, self.train_seed])
         groups = [segment_candidates(task, k, per_segment, rng) for k in order]
         if any(len(g) == 0 for g in groups):
             empty = [order[i] for i, g in enumerate(groups) if len(g) == 0]
@@ -140,7 +154,7 @@ class MDRL(ScriptedPolicy):
         return {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
                 "pinch_point": [float(point[0]), float(point[1])], "action": self.action,
                 "hyperparams": load_hyperparams(name, self.hyperparams, self.overrides),
-                "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k),
+                "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k, self.train_seed),
                 "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
 
     def candidate_jobs(self, task: CuttingTask, backend_name: str) -> list[dict]:
@@ -152,28 +166,32 @@ class MDRL(ScriptedPolicy):
 
     def prepare(self, task: CuttingTask, backend) -> None:
         began = time.perf_counter()
+        self.local_records = []
         order = task.order
         groups, rng = self._groups(task)
         policies = self._train_last(task, backend, order[-1], groups[-1])
         fixed_best = [self._best_fixed(task, backend, position, group) for position, group in enumerate(groups)]
         combos = self._combinations(groups, fixed_best, rng)
         episode = Episode(task, backend, track_cut_path=False)
-        best = None
-        for combo in combos:
-            plan = _Plan([groups[i][c] for i, c in enumerate(combo)], policies[combo[-1]])
-            result = episode.run(plan, seed=self.seed)
-            if best is None or result.rank > best[0].rank:  # a leaking cut is never preferred
-                best = (result, combo, plan)
-        result, combo, self.plan = best
-        score = result.score
+        seeds = selection_seeds(self.seed, self.selection_episodes)
+        plans = {combo: _Plan([groups[i][c] for i, c in enumerate(combo)], policies[combo[-1]]) for combo in combos}
+        first = {combo: evaluate(episode, plans[combo], seeds[:1]) for combo in combos}  # round 1: one episode each
+        shortlist = sorted(combos, key=lambda c: selection_rank(first[c]), reverse=True)[:self.shortlist]
+        final = {combo: evaluate(episode, plans[combo], seeds) for combo in shortlist}  # round 2: every episode
+        combo = max(shortlist, key=lambda c: selection_rank(final[c]))
+        self.plan = plans[combo]
         self.record = {"order": list(order), "candidates_per_segment": [len(g) for g in groups],
-                       "combinations_tried": len(combos), "best_combination": list(combo),
-                       "pinch_points": [list(p) for p in self.plan.points], "eval_score": score,
+                       "combinations_tried": len(combos), "shortlisted": len(shortlist), "best_combination": list(combo),
+                       "pinch_points": [list(p) for p in self.plan.points], "selection_score": final[combo]["score"],
+                       "selection_seeds": seeds, "train_seed": self.train_seed,
                        "prepare_s": round(time.perf_counter() - began, 2)}
+        self._chosen_local = combo[-1]
         if self.run_dir is not None:
             path, config = Path(self.run_dir) / "config.json", {"method": self.name, **self.record,
                               "args": {"n_candidates": self.n_candidates, "few_candidates": self.few_candidates,
-                                       "seed": self.seed, "action": self.action, "greedy": self.greedy,
+                                       "seed": self.seed, "train_seed": self.train_seed,
+                                       "selection_episodes": self.selection_episodes, "shortlist": self.shortlist,
+                                       "action": self.action, "greedy": self.greedy,
                                        "overrides": self.overrides,
                                        "max_combinations": self.max_combinations}}
             if self.outbox is None:
@@ -187,11 +205,12 @@ class MDRL(ScriptedPolicy):
         policies = []
         for k, point in enumerate(points):
             policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
-                             overrides=self.overrides, greedy=self.greedy)
+                             overrides=self.overrides, greedy=self.greedy, train_seed=self.train_seed)
             meta = self._local_meta(task, backend.name, segment_index, k, point)
             policy.outbox = self.outbox
             policy.run_dir = None if self.run_dir is None else Path(self.run_dir) / f"segment{segment_index}"
-            policy.model, _ = policy._candidate(local, backend, k, meta)
+            policy.model, record = policy._candidate(local, backend, k, meta)
+            self.local_records.append({**record, "segment": int(segment_index)})
             policy.point, policy.meta = tuple(meta["pinch_point"]), meta  # meta["seed"] seeds its sampler
             policies.append(policy)
         return policies
@@ -199,8 +218,9 @@ class MDRL(ScriptedPolicy):
     def _best_fixed(self, task: CuttingTask, backend, position: int, group: np.ndarray) -> int:
         """Index of the candidate that cuts its segment best when held still (local, no DRL)."""
         local = Episode(task.local(task.order[position]), backend, track_cut_path=False)
-        scores = [local.run(_Plan([p], None), seed=self.seed).score for p in group]
-        return int(np.argmax(scores))
+        seeds = selection_seeds(self.seed, self.selection_episodes)
+        records = [evaluate(local, _Plan([p], None), seeds) for p in group]
+        return max(range(len(group)), key=lambda k: selection_rank(records[k]))
 
     def _combinations(self, groups, fixed_best: list[int], rng: np.random.Generator) -> list[tuple[int, ...]]:
         sizes = [len(g) for g in groups]
@@ -220,6 +240,12 @@ class MDRL(ScriptedPolicy):
 
     def act(self, observation: Observation) -> np.ndarray:
         return self.plan.act(observation)
+
+    def learning_curves(self) -> list[dict]:
+        """The learning curve of every locally trained candidate (as :meth:`baselines.drl.DRL.learning_curves`)."""
+        chosen = self._chosen_local
+        return [{"candidate": r["index"], "segment": r["segment"], "pinch_x": r["pinch_x"], "pinch_y": r["pinch_y"],
+                 "chosen": r["index"] == chosen, "curve": r.get("curve", [])} for r in self.local_records]
 
     def describe(self) -> dict:
         return dict(self.record)

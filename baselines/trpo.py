@@ -18,6 +18,7 @@ import numpy as np
 import torch
 import yaml
 from sb3_contrib import TRPO
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from benchmark.core.errors import InvalidInput, unknown_choice
@@ -157,13 +158,48 @@ def untrained(task: CuttingTask, backend, point: tuple[float, float], params: di
     return model, params["iterations"] * n_envs * per_env
 
 
-def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
-          action: str = "discrete") -> TRPO:
-    """Train one TRPO policy for ``task`` pinched at ``point`` (sim units); ``params``: load_hyperparams()."""
-    model, timesteps = untrained(task, backend, point, params, seed, action)
+class LearningCurve(BaseCallback):
+    """Records the mean return of the episodes each iteration's batch finished (``returns``, one per iteration).
+
+    The suite's reward is 0 until the last step and then the score, and the discount is 1, so an
+    episode's return is its score; an iteration with no finished episode records nothing.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.returns: list[float] = []
+        self._batch: list[float] = []
+        self._running: np.ndarray | None = None
+
+    def _on_step(self) -> bool:
+        rewards, dones = np.asarray(self.locals["rewards"], dtype=float), np.asarray(self.locals["dones"])
+        self._running = rewards if self._running is None else self._running + rewards
+        self._batch += self._running[dones].tolist()
+        self._running = np.where(dones, 0.0, self._running)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self._batch:
+            self.returns.append(float(np.mean(self._batch)))
+        self._batch = []
+
+
+def learn(model, timesteps: int, zero_baseline: bool) -> list[float]:
+    """Run ``model.learn`` for ``timesteps``; returns the learning curve (mean return per iteration)."""
+    curve = LearningCurve()
     with warnings.catch_warnings():
-        if params["baseline"] == "zero":  # no critic updates: sb3 logs the mean of an empty list of value losses
+        if zero_baseline:  # no critic updates: sb3 logs the mean of an empty list of value losses
             warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
             warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
-        model.learn(total_timesteps=timesteps)
-    return model
+        model.learn(total_timesteps=timesteps, callback=curve)
+    return curve.returns
+
+
+def train(task: CuttingTask, backend, point: tuple[float, float], params: dict, seed: int,
+          action: str = "discrete") -> tuple[TRPO, list[float]]:
+    """Train one TRPO policy for ``task`` pinched at ``point`` (sim units); ``params``: load_hyperparams().
+
+    Returns (the model, its learning curve: the mean return of each iteration's episodes).
+    """
+    model, timesteps = untrained(task, backend, point, params, seed, action)
+    return model, learn(model, timesteps, params["baseline"] == "zero")

@@ -210,7 +210,7 @@ def test_resumed_study_never_runs_a_tampered_checkpoint(tmp_path, monkeypatch):
     monkeypatch.setattr(trpo, "HYPERPARAMS", tiny)
     out = tmp_path / "out"
     args = ["--backend", "spring", "--shapes", str(SHAPE), "--methods", "drl", "--candidates", "2", "--workers", "1",
-            "--no-progress", "--out", str(out)]
+            "--train-seeds", "1", "--no-progress", "--out", str(out)]
     assert main([*args, "--episodes", "1"]) == 0
     [policy_dir] = (out / "policies").glob("*-drl-*")
     first = json.loads((policy_dir / "config.json").read_text())["candidates"]

@@ -17,6 +17,7 @@ from baselines.trpo import load_hyperparams
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import BUILTIN_CONTOURS
 from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.core.seeds import selection_seeds
 from benchmark.envs.suite.cutting import DISCRETE_MOVES
 from benchmark.experiments.runner import UnitSpec, run_units
 from benchmark.physics import make_backend
@@ -68,7 +69,8 @@ def test_training_writes_checkpoints_and_config(trained):
     scores = [c["score"] for c in config["candidates"]]
     assert len(scores) == 2 and config["best"]["score"] == max(scores)
     described = policy.describe()
-    assert described["eval_score"] == max(scores) and described["resumed"] == 0
+    assert described["selection_score"] == max(scores) and described["resumed"] == 0
+    assert described["selection_seeds"] == selection_seeds(0, 3)  # judged on 3 episodes that no test episode uses
     assert (described["pinch_x"], described["pinch_y"]) == policy.point
     assert torch.get_num_threads() == 1
 
@@ -79,8 +81,9 @@ def test_trained_policy_acts_through_the_policy_interface(trained):
     obs = episode.reset(0, pinch_point=policy.pinch_point)
     move = policy.act(obs)
     assert move.shape == (3,) and any(np.array_equal(move, m) for m in DISCRETE_MOVES)
-    result = episode.run(policy, seed=0)
-    assert result.score == policy.describe()["eval_score"]  # noise off: the test episode is the evaluation
+    # the same seeds replay the selection episodes: their mean is the chosen candidate's selection score
+    replay = [episode.run(policy, seed=s).score for s in selection_seeds(0, 3)]
+    assert np.mean(replay) == policy.describe()["selection_score"]
 
 
 def test_checkpoint_loads_and_acts_identically(trained):
@@ -112,7 +115,7 @@ def test_rerun_resumes_from_checkpoints(trained):
 def test_same_seed_same_policy():
     task, backend = _task(), make_backend("spring")
     params = load_hyperparams("cut_11_diagonal", overrides=TINY)
-    weights = [trpo.train(task, backend, (450.0, 450.0), params, seed=3).policy.state_dict() for _ in range(2)]
+    weights = [trpo.train(task, backend, (450.0, 450.0), params, seed=3)[0].policy.state_dict() for _ in range(2)]
     for key in weights[0]:
         assert torch.equal(weights[0][key], weights[1][key])
 
@@ -196,10 +199,13 @@ def test_greedy_policy_is_evaluated_and_tested_greedily(tmp_path):
         return predict(obs, deterministic=deterministic)
 
     policy.model.predict = recording
-    assert Episode(task, backend).run(policy, seed=0).score == policy.describe()["eval_score"]
-    assert len(calls) == 50 and all(calls)  # every step: the deterministic (argmax) action
+    seeds = selection_seeds(0, 3)
+    assert np.mean([Episode(task, backend).run(policy, seed=s).score for s in seeds]) == \
+        policy.describe()["selection_score"]
+    assert len(calls) == 3 * 50 and all(calls)  # every step: the deterministic (argmax) action
     loaded = DRL.load(tmp_path / "best.zip", task, backend, greedy=True)
-    assert loaded.greedy and Episode(task, backend).run(loaded, seed=0).score == policy.describe()["eval_score"]
+    assert loaded.greedy and np.mean([Episode(task, backend).run(loaded, seed=s).score for s in seeds]) == \
+        policy.describe()["selection_score"]
 
 
 @pytest.mark.parametrize("backend", ["spring", "mujoco"])
@@ -209,7 +215,7 @@ def test_runner_trains_and_tests_drl(backend, tmp_path):
     [unit] = run_units([spec], tmp_path, progress=False)
     assert [row["status"] for row in unit["rows"]] == ["ok", "ok"]
     assert unit["policy"]["n_candidates"] == 1
-    policy_dir = tmp_path / "policies" / f"{SHAPE:02d}-drl-{spec.train_key()}"
+    policy_dir = tmp_path / "policies" / f"{SHAPE:02d}-drl-r0-{spec.train_key()}"
     assert (policy_dir / "best.zip").is_file() and (policy_dir / "candidates" / "00.zip").is_file()
     assert DRL.load(policy_dir / "best.zip").point == (unit["policy"]["pinch_x"], unit["policy"]["pinch_y"])
 
@@ -218,7 +224,7 @@ def test_study_cli_runs_drl_with_the_default_hyperparams(tmp_path):
     from benchmark.run import main
 
     args = ["--backend", "spring", "--shapes", str(SHAPE), "--methods", "drl", "--episodes", "2", "--candidates", "1",
-            "--no-progress", "--out", str(tmp_path)]
+            "--train-seeds", "1", "--no-progress", "--out", str(tmp_path)]
     assert main(args) == 0
     config = json.loads((tmp_path / "config.json").read_text())
     [unit] = [u for u in config["units"] if u["method"] == "drl"]

@@ -6,6 +6,7 @@ from scipy.spatial import cKDTree
 
 from baselines.mdrl import MDRL, segment_candidates
 from benchmark.core.contours import BUILTIN_CONTOURS
+from benchmark.core.seeds import selection_seeds
 from benchmark.physics import make_backend
 from benchmark.tasks.candidates import band_width
 from benchmark.tasks.episode import Episode
@@ -42,8 +43,10 @@ def test_tiny_mdrl_prepares_a_plan_and_resumes(tmp_path):
     policy.prepare(task, backend)
     record = policy.describe()
     assert record["combinations_tried"] == 4 and len(record["pinch_points"]) == 2
-    result = Episode(task, backend).run(policy, seed=0)
-    assert result.score == record["eval_score"]
+    episode = Episode(task, backend)
+    replay = [episode.run(policy, seed=s).score for s in selection_seeds(0, 3)]
+    assert np.mean(replay) == record["selection_score"]  # the chosen plan's selection episodes, replayed
+    result = episode.run(policy, seed=0)
     assert [p[0] for p in result.pinch_points] == [0, 1]  # one pinch per segment
     checkpoints = sorted(tmp_path.rglob("*.zip"))
     assert len(checkpoints) == 2
@@ -52,4 +55,4 @@ def test_tiny_mdrl_prepares_a_plan_and_resumes(tmp_path):
     again.run_dir = tmp_path
     again.prepare(task, backend)
     assert [p.stat().st_mtime_ns for p in checkpoints] == stamps  # loaded, not retrained
-    assert again.describe()["eval_score"] == record["eval_score"]
+    assert again.describe()["selection_score"] == record["selection_score"]

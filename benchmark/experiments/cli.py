@@ -15,11 +15,14 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from baselines.registry import METHODS, parse_methods
+from baselines.registry import LEARNED_METHODS, METHODS, parse_methods
 from benchmark.core.config import CLIP_RULES, SheetConfig
 from benchmark.core.contour_files import load_contours
 from benchmark.core.contours import BUILTIN_CONTOURS, Contour, parse_shapes
 from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, DEFAULT_TRAIN_SEEDS, MAX_EPISODES, MAX_SELECTION_EPISODES
+
+MAX_TRAIN_SEEDS = 100
 from benchmark.media.observers import MediaOptions
 from benchmark.media.render import CAMERAS, check_size
 from benchmark.media.video_writer import DEFAULT_FPS, DEFAULT_SIZE
@@ -52,6 +55,11 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--episodes", type=int, default=episodes, help="test episodes per shape and method")
     parser.add_argument("--seed", type=int, default=0, help="base seed: episode e uses seed + e")
     parser.add_argument("--candidates", type=int, default=30, help="candidate pinch points of fixed/analytic/drl")
+    parser.add_argument("--selection-episodes", type=int, default=DEFAULT_SELECTION_EPISODES,
+                        help="episodes each candidate is judged on, seeds disjoint from the test seeds "
+                             f"(default {DEFAULT_SELECTION_EPISODES})")
+    parser.add_argument("--train-seeds", type=int, default=DEFAULT_TRAIN_SEEDS,
+                        help=f"training seeds of each learned method per contour (default {DEFAULT_TRAIN_SEEDS})")
     parser.add_argument("--analytic-pinch", default="300,300", metavar="X,Y",
                         help="pinch point of the 2017 analytic method, sim units (default 300,300)")
     parser.add_argument("--contours", default=None, help="contour JSON file (project schema or 2017 design grid)")
@@ -76,20 +84,26 @@ class StudyArgs:
     shapes: list[int]
     analytic_pinch: tuple[float, float] = (300.0, 300.0)
     hyperparams: str | None = None  # drl/mdrl TRPO settings file (None: the default file)
+    selection_episodes: int = DEFAULT_SELECTION_EPISODES
+    train_seeds: int = DEFAULT_TRAIN_SEEDS
 
     def method_kwargs(self, method: str, candidates: int) -> dict:
-        """The keyword arguments of a method's policy in a study unit."""
+        """The keyword arguments of a method's policy in a study unit (the run and training seeds aside)."""
         if method == "no-tension":
             return {}
         if method == "analytic":
             return {"pinch": list(self.analytic_pinch)}
-        if method in ("drl", "mdrl") and self.hyperparams:
-            return {"n_candidates": candidates, "hyperparams": self.hyperparams}
-        return {"n_candidates": candidates}
+        kwargs = {"n_candidates": candidates, "selection_episodes": self.selection_episodes}
+        if method in LEARNED_METHODS and self.hyperparams:
+            kwargs["hyperparams"] = self.hyperparams
+        return kwargs
+
+    def runs(self, method: str) -> range:
+        """The training seeds of a method's units: ``train_seeds`` of them for a learned one, else one."""
+        return range(self.train_seeds if method in LEARNED_METHODS else 1)
 
 
 MAX_SEED = 2**31 - 1  # seeds reach numpy's legacy and torch's seeding, which take 32-bit values
-MAX_EPISODES = 100_000
 
 
 def check_at_most(name: str, value: int, high: int) -> int:
@@ -125,8 +139,13 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
         methods = ["no-tension"] + methods  # improvements need the baseline
     contours = load_contours(args.contours) if args.contours else BUILTIN_CONTOURS
     shapes = parse_shapes(args.shapes, contours)
-    for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates)):
+    selection = getattr(args, "selection_episodes", DEFAULT_SELECTION_EPISODES)
+    train_seeds = getattr(args, "train_seeds", DEFAULT_TRAIN_SEEDS)
+    for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates),
+                        ("--selection-episodes", selection), ("--train-seeds", train_seeds)):
         check_at_least(name, value, 1)
+    check_at_most("--selection-episodes", selection, MAX_SELECTION_EPISODES)
+    check_at_most("--train-seeds", train_seeds, MAX_TRAIN_SEEDS)
     if getattr(args, "executor", "local") not in EXECUTORS:
         raise InvalidInput(f"invalid --executor {args.executor!r}; valid choices: {', '.join(EXECUTORS)}")
     hyperparams = getattr(args, "hyperparams", None)
@@ -136,7 +155,7 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
         load_hyperparams("default", hyperparams)  # InvalidInput: unreadable, no default entry, bad setting
         hyperparams = str(Path(hyperparams).resolve())
     return StudyArgs(methods, contours, shapes, parse_point(getattr(args, "analytic_pinch", "300,300"),
-                                                            "--analytic-pinch"), hyperparams)
+                                                            "--analytic-pinch"), hyperparams, selection, train_seeds)
 
 
 @contextlib.contextmanager

@@ -42,7 +42,7 @@ def _train_sheet(spec: UnitSpec):
 
 def plan_job(spec: UnitSpec) -> dict:
     """Phase 1 (worker): the training task's cutting order and the candidate trainings."""
-    policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs)
+    policy = make_policy(spec.method, **spec.policy_kwargs())
     task = ordered_task(spec.contour, _train_sheet(spec), spec.task.for_method(learned=True), seed=spec.seed)
     return {"order": list(task.order), "jobs": policy.candidate_jobs(task, spec.backend)}
 

@@ -8,12 +8,16 @@ import numpy as np
 
 from benchmark.core.atomic_io import figure_bytes
 from benchmark.core.config import SheetConfig
-from benchmark.core.metrics import LEAK_SCORE, improvement
+from benchmark.core.metrics import LEAK_SCORE
+from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.tasks.episode import TaskConfig
 
+from . import statistics
+
 SCORED = ("ok", "leak")  # statuses of an episode that was cut to the end and scored
-SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "failed", "leaks", "score_mean", "score_std",
-                   "symdiff_mean", "symdiff_std", "improvement", "improvement_symdiff"]
+SUMMARY_COLUMNS = ["backend", "shape", "name", "method", "episodes", "train_seeds", "failed", "leaks", "score_mean",
+                   "score_std", "symdiff_mean", "symdiff_std", "improvement", "improvement_low", "improvement_high",
+                   "improvement_symdiff", "improvement_symdiff_low", "improvement_symdiff_high", "reason"]
 
 
 def _stats(values: list[float]) -> tuple[float, float]:
@@ -23,41 +27,34 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std())
 
 
-def _area_gain(area: float, area_none: float) -> float:
-    """(A_none - A) / A_none: the share of the no-tension error area removed (0 when both are 0)."""
-    if area_none == 0:
-        return 0.0 if area == 0 else float("nan")
-    return (area_none - area) / area_none
-
-
 def summarise(rows: list[dict], shapes: list[int], methods: list[str]) -> list[dict]:
-    """One row per (shape, method): means, stds, failures and improvement over no-tension.
+    """One row per (shape, method): means, stds, failures and improvement over no-tension with its 95 % CI.
 
     ``improvement`` uses the grid score, (S - S_none) / |S_none| (higher is better);
-    ``improvement_symdiff`` the area, (A_none - A) / A_none (a smaller area is better).
+    ``improvement_symdiff`` the area, (A_none - A) / A_none (a smaller area is better); each is the
+    mean over the runs paired with no-tension by test seed, with a bootstrap CI
+    (:mod:`benchmark.experiments.statistics`). ``reason`` says why a method has no score on a contour.
     """
     summary = []
     for shape in shapes:
-        base = None
-        for method in methods + ([] if "no-tension" in methods else ["no-tension"]):
+        for method in methods:
             mine = [r for r in rows if r["shape"] == shape and r["method"] == method]
             if not mine:
                 continue
             ok = [r for r in mine if r["status"] in SCORED]  # a leak is scored (the 2017 penalty), and counted
             score, score_std = _stats([r["score"] for r in ok])
             area, area_std = _stats([r["symdiff"] for r in ok])
+            failures = [r["status"] for r in mine if r["status"] not in SCORED]
             entry = {"backend": mine[0]["backend"], "shape": shape, "name": mine[0]["name"], "method": method,
-                     "episodes": len(mine), "failed": len(mine) - len(ok),
-                     "leaks": sum(r["status"] == "leak" for r in mine), "score_mean": score,
-                     "score_std": score_std, "symdiff_mean": area, "symdiff_std": area_std}
-            if method == "no-tension":
-                base = entry
+                     "episodes": len(mine), "train_seeds": len({r.get("train_seed", 0) for r in mine}),
+                     "failed": len(failures), "leaks": sum(r["status"] == "leak" for r in mine),
+                     "score_mean": score, "score_std": score_std, "symdiff_mean": area, "symdiff_std": area_std,
+                     "reason": failures[0] if failures and not ok else ""}
+            for metric, (_, key) in statistics.METRICS.items():
+                interval = statistics.contour_interval(statistics.run_improvements(rows, shape, method, metric))
+                entry.update({key: interval.value, f"{key}_low": interval.low, f"{key}_high": interval.high})
             summary.append(entry)
-        for entry in summary:
-            if entry["shape"] == shape and base is not None:
-                entry["improvement"] = improvement(entry["score_mean"], base["score_mean"])
-                entry["improvement_symdiff"] = _area_gain(entry["symdiff_mean"], base["symdiff_mean"])
-    return [e for e in summary if e["method"] in methods]
+    return summary
 
 
 def pct(value: float) -> str:
@@ -95,49 +92,60 @@ def rules_line(sheet, task) -> str:
             f"{LEAK_SCORE:g} (docs/simulator.md, docs/episode.md, docs/metrics.md).")
 
 
-def table_markdown(summary: list[dict], methods: list[str], title: str, command: str, timing: str = "",
-                   rules: str = "") -> str:
-    """The seed paper's Table 1: per shape the no-tension score and each method's improvement in %."""
+def aggregates(rows: list[dict], shapes: list[int], methods: list[str]) -> dict:
+    """(metric key, method) -> :class:`statistics.MethodSummary` for every tensioning method (no-tension aside)."""
+    return {(key, m): statistics.summarise_method(rows, shapes, m, metric)
+            for metric, (_, key) in statistics.METRICS.items() for m in methods if m != "no-tension"}
+
+
+def _cell(entry: dict | None, key: str) -> str:
+    if entry is None:
+        return "n/a (not run)"
+    if entry.get("reason"):
+        return "n/a (see below)"
+    text = statistics.Interval(entry.get(key, math.nan), entry.get(f"{key}_low", math.nan),
+                               entry.get(f"{key}_high", math.nan)).text()
+    text += f" ({entry['failed']} failed)" if entry["failed"] else ""
+    return text + (f" ({entry['leaks']} leaked)" if entry.get("leaks") else "")
+
+
+def table_markdown(summary: list[dict], rows: list[dict], methods: list[str], title: str, command: str,
+                   timing: str = "", rules: str = "", protocol: str = "") -> str:
+    """The seed paper's Table 1: per shape the no-tension score and each method's improvement in % with its
+    95 % CI; then per method the mean and IQM over contours (stratified bootstrap CIs), the std across
+    shapes and the contours improved or made worse beyond their CIs."""
     others = [m for m in methods if m != "no-tension"]
     shapes = sorted({e["shape"] for e in summary})
     get = {(e["shape"], e["method"]): e for e in summary}
-    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([rules, ""] if rules else []) \
-        + ([timing, ""] if timing else [])
-    for metric, label, base_label in (("improvement", "2017 grid score", "no-tension score"),
-                                      ("improvement_symdiff", "geometric symmetric difference",
-                                       "no-tension area (sim units²)")):
-        lines += [f"## Improvement over no-tension, {label} (%)", ""]
+    agg = aggregates(rows, shapes, methods)
+    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([protocol, ""] if protocol else []) \
+        + ([rules, ""] if rules else []) + ([timing, ""] if timing else [])
+    for key, label, base_label in (("improvement", "2017 grid score", "no-tension score"),
+                                   ("improvement_symdiff", "geometric symmetric difference",
+                                    "no-tension area (sim units²)")):
+        lines += [f"## Improvement over no-tension, {label} (%, 95 % CI)", ""]
         header = ["shape", "name", base_label] + others
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        columns = {m: [] for m in others}
         for shape in shapes:
             base = get.get((shape, "no-tension"))
             name = next(e["name"] for e in summary if e["shape"] == shape)
-            if base is None:
+            if base is None or base.get("reason"):
                 cell = "n/a"
-            elif metric == "improvement":
+            elif key == "improvement":
                 cell = pm(base["score_mean"], base["score_std"])
             else:
                 cell = pm(base["symdiff_mean"], base["symdiff_std"], 0)
-            cells = [str(shape), name, cell]
-            for m in others:
-                entry = get.get((shape, m))
-                value = entry.get(metric, float("nan")) if entry else float("nan")
-                columns[m].append(value)
-                failed = f" ({entry['failed']} failed)" if entry and entry["failed"] else ""
-                failed += f" ({entry['leaks']} leaked)" if entry and entry.get("leaks") else ""
-                cells.append(pct(value) + failed)
-            lines.append("| " + " | ".join(cells) + " |")
-        for stat, fn in (("mean", np.nanmean), ("std", np.nanstd)):
-            cells = [stat, "", ""]
-            for m in others:
-                vals = np.asarray(columns[m], dtype=float)
-                cells.append(pct(float(fn(vals))) if np.isfinite(vals).any() else "n/a")
-            lines.append("| " + " | ".join(cells) + " |")
-        if others:
-            wins = {m: int(np.sum(np.asarray(columns[m], dtype=float) > 0)) for m in others}
-            lines += ["", "Contours improved: " + ", ".join(f"{m} {wins[m]}/{len(shapes)}" for m in others)]
+            lines.append("| " + " | ".join([str(shape), name, cell] + [_cell(get.get((shape, m)), key)
+                                                                       for m in others]) + " |")
+        for label_row, pick in (("mean", lambda a: a.mean.text()), ("IQM", lambda a: a.iqm.text()),
+                                ("std across shapes", lambda a: pct(a.std)),
+                                ("contours improved / worse (CI)", lambda a: f"{a.improved} / {a.worse} of {a.contours}")):
+            lines.append("| " + " | ".join([f"**{label_row}**", "", ""] + [pick(agg[(key, m)]) for m in others]) + " |")
         lines.append("")
+    missing = [e for e in summary if e.get("reason")]
+    if missing:
+        lines += ["Could not run (n/a above): " + "; ".join(
+            f"shape {e['shape']} {e['method']}: {e['reason']}" for e in missing) + ".", ""]
     leaks = {m: sum(e.get("leaks", 0) for e in summary if e["method"] == m) for m in methods}
     episodes = {m: sum(e["episodes"] for e in summary if e["method"] == m) for m in methods}
     lines += [f"Leaky cuts (status=leak, scored {LEAK_SCORE:g} as the 2017 code did; see docs/metrics.md): "
@@ -145,8 +153,29 @@ def table_markdown(summary: list[dict], methods: list[str], title: str, command:
     return "\n".join(lines)
 
 
-def plot_improvements(summary: list[dict], methods: list[str], title: str) -> bytes | None:
-    """Bar chart: per-shape improvement of each method (grid score and symdiff), PNG bytes (None: no method)."""
+def protocol_line(episodes: int, seed: int, selection_episodes: int, train_seeds: int, methods: list[str]) -> str:
+    """How the numbers were made: test and selection seeds, training seeds, what an interval is."""
+    tests, chosen = test_seeds(seed, episodes), selection_seeds(seed, selection_episodes)
+    learned = [m for m in methods if m in ("drl", "mdrl")]
+    return (f"Protocol: {episodes} test episodes per unit (seeds {tests[0]}..{tests[-1]}); every choice (pinch point, "
+            f"checkpoint, combination) made on {selection_episodes} selection episodes (seeds "
+            f"{chosen[0]}..{chosen[-1]}, disjoint from the test seeds)"
+            + (f"; {', '.join(learned)} trained with {train_seeds} training seeds per contour" if learned else "")
+            + "; improvements are paired with no-tension by test seed; [low, high] are 95 % bootstrap CIs "
+              "(stratified over contours for the mean and IQM; docs/metrics.md).")
+
+
+def _errors(entries: list[dict], key: str) -> np.ndarray:
+    """(2, n) CI half-widths in % for matplotlib's yerr (0 where undefined)."""
+    low = np.array([100 * (e.get(key, np.nan) - e.get(f"{key}_low", np.nan)) for e in entries])
+    high = np.array([100 * (e.get(f"{key}_high", np.nan) - e.get(key, np.nan)) for e in entries])
+    return np.nan_to_num(np.vstack([low, high]))
+
+
+def plot_improvements(summary: list[dict], rows: list[dict], methods: list[str], title: str) -> bytes | None:
+    """The seed paper's Fig. 4: per-shape improvement of each method with 95 % CI whiskers, and the mean over
+    contours (stratified bootstrap CI) as a last group; grid score above, symdiff below. PNG bytes (None: no
+    method to show)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -157,18 +186,26 @@ def plot_improvements(summary: list[dict], methods: list[str], title: str) -> by
         return None
     shapes = sorted({e["shape"] for e in summary})
     get = {(e["shape"], e["method"]): e for e in summary}
-    fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.6 * len(shapes) + 2), 7), sharex=True)
+    agg = aggregates(rows, shapes, methods)
+    fig, axes = plt.subplots(2, 1, figsize=(max(7, 0.7 * len(shapes) + 3), 7.5), sharex=True)
     width = 0.8 / len(others)
-    for ax, metric, label in ((axes[0], "improvement", "grid score"), (axes[1], "improvement_symdiff", "symdiff")):
+    for ax, key, label in ((axes[0], "improvement", "grid score"), (axes[1], "improvement_symdiff", "symdiff")):
         for k, m in enumerate(others):
-            vals = [100 * get.get((s, m), {}).get(metric, np.nan) for s in shapes]
-            ax.bar(np.arange(len(shapes)) + (k - (len(others) - 1) / 2) * width, vals, width, label=m)
+            mean = agg[(key, m)].mean
+            entries = [get.get((s, m), {}) for s in shapes] + [
+                {key: mean.value, f"{key}_low": mean.low, f"{key}_high": mean.high}]
+            vals = [100 * e.get(key, np.nan) for e in entries]
+            ax.bar(np.arange(len(entries)) + (k - (len(others) - 1) / 2) * width, vals, width, label=m,
+                   yerr=_errors(entries, key), capsize=2, error_kw={"elinewidth": 0.8})
         ax.axhline(0, color="k", lw=0.8)
+        ax.axvline(len(shapes) - 0.5, color="0.6", lw=0.8, ls="--")
         ax.set_ylabel(f"improvement, {label} (%)")
         ax.grid(axis="y", alpha=0.3)
+        low, high = ax.get_ylim()  # a near-zero no-tension error makes ratios explode; keep the readable range
+        ax.set_ylim(max(low, -150), min(high, 150))
     axes[0].legend(ncol=len(others), fontsize=8)
-    axes[0].set_title(title)
-    axes[1].set_xticks(np.arange(len(shapes)), [str(s) for s in shapes])
+    axes[0].set_title(title + "\n(whiskers: 95 % bootstrap CI)", fontsize=10)
+    axes[1].set_xticks(np.arange(len(shapes) + 1), [str(s) for s in shapes] + ["mean"])
     axes[1].set_xlabel("shape")
     fig.tight_layout()
     return figure_bytes(fig, dpi=110)

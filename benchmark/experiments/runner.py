@@ -22,6 +22,7 @@ from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
 from benchmark.core.errors import BenchmarkError, SimulationUnstable
 from benchmark.core.provenance import git_commit, package_version, source_fingerprint
+from benchmark.core.seeds import test_seeds
 from benchmark.media.observers import MediaOptions, episode_name
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import CuttingTask, Episode, TaskConfig
@@ -65,12 +66,14 @@ class UnitSpec:
     method_kwargs: dict = field(default_factory=dict)
     run_dir: str = ""
     train_sheet: SheetConfig | None = None  # prepare/train under this sheet (default: ``sheet``)
+    train_seed: int = 0  # a learned method's training seed (benchmark.core.seeds); scripted methods have one
     media: MediaOptions | None = None  # recordings / videos of the test episodes; not part of the key
 
     def _hash(self, **fields) -> str:
         blob = json.dumps({
             "backend": self.backend, "shape": self.contour.id, "closed": self.contour.closed,
             "points": self.contour.points.round(9).tolist(), "method": self.method, "seed": self.seed,
+            "train_seed": self.train_seed,
             "task": asdict(self.task), "kwargs": self.method_kwargs, **fields,
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
@@ -90,15 +93,27 @@ class UnitSpec:
 
     def policy_dir(self) -> Path:
         """Where a learned method's checkpoints and config live (under ``run_dir``)."""
-        return Path(self.run_dir) / "policies" / f"{self.contour.id:02d}-{self.method}-{self.train_key()}"
+        return Path(self.run_dir) / "policies" / f"{self.name()}-{self.train_key()}"
+
+    def name(self) -> str:
+        """``<shape>-<method>``, and ``-r<train seed>`` for a learned method."""
+        run = f"-r{self.train_seed}" if self.method in LEARNED_METHODS else ""
+        return f"{self.contour.id:02d}-{self.method}{run}"
 
     def path(self, out: Path) -> Path:
-        return out / "units" / f"{self.contour.id:02d}-{self.method}-{self.key()}.json"
+        return out / "units" / f"{self.name()}-{self.key()}.json"
+
+    def policy_kwargs(self) -> dict:
+        """The keyword arguments of the unit's policy (a learned method also gets its training seed)."""
+        if self.method == "no-tension":
+            return {}
+        extra = {"train_seed": self.train_seed} if self.method in LEARNED_METHODS else {}
+        return {"seed": self.seed, **extra, **self.method_kwargs}
 
 
 def _episode_row(spec: UnitSpec, episode: int, seed: int) -> dict:
     return {"backend": spec.backend, "shape": spec.contour.id, "name": spec.contour.name, "method": spec.method,
-            "episode": episode, "seed": seed}
+            "train_seed": spec.train_seed, "episode": episode, "seed": seed}
 
 
 def run_unit(spec: UnitSpec) -> dict:
@@ -108,8 +123,7 @@ def run_unit(spec: UnitSpec) -> dict:
     # both cut the nominal task's segment order.
     train_sheet = spec.train_sheet or spec.sheet
     train_backend = make_backend(spec.backend, train_sheet)
-    policy = make_policy(spec.method, seed=spec.seed, **spec.method_kwargs) if spec.method != "no-tension" \
-        else make_policy(spec.method)
+    policy = make_policy(spec.method, **spec.policy_kwargs())
     rules = spec.task.for_method(learned=policy.learned)  # the 2017 schedule: scripted methods cut every point
     train_task = ordered_task(spec.contour, train_sheet, rules, seed=spec.seed)
     same = train_sheet == spec.sheet
@@ -128,16 +142,17 @@ def run_unit(spec: UnitSpec) -> dict:
     prepare_s = time.perf_counter() - start
     episode = Episode(task, backend)
     media_errors: list[str] = []
-    for e in range(spec.episodes):
-        row = _episode_row(spec, e, spec.seed + e)
+    seeds = test_seeds(spec.seed, spec.episodes)
+    for e, seed in enumerate(seeds):
+        row = _episode_row(spec, e, seed)
         began = time.perf_counter()
         if prepare_error:
             row.update(status=prepare_error, score=float("nan"), symdiff=float("nan"))
         else:
             observer = spec.media.observer(episode_name(spec.backend, spec.contour.id, spec.method, e,
-                                                        spec.seed + e), spec.sheet) if spec.media else None
+                                                        seed), spec.sheet) if spec.media else None
             try:
-                result = episode.run(policy, seed=spec.seed + e, observer=observer)
+                result = episode.run(policy, seed=seed, observer=observer)
                 row.update(status="leak" if result.leak else "ok", score=result.score, symdiff=result.symdiff,
                            steps=result.steps, updates=result.updates, refused_moves=result.refused_moves,
                            pinch_points=json.dumps(result.pinch_points))
@@ -149,8 +164,10 @@ def run_unit(spec: UnitSpec) -> dict:
         row["wall_s"] = round(time.perf_counter() - began, 4)
         rows.append(row)
     describe = policy.describe() if hasattr(policy, "describe") else {}
+    curves = policy.learning_curves() if hasattr(policy, "learning_curves") and not prepare_error else []
     return {"key": spec.key(), "settings_key": spec.settings_key(), "git_commit": git_commit(),
-            "shape": spec.contour.id, "method": spec.method, "order": list(task.order),
+            "shape": spec.contour.id, "method": spec.method, "train_seed": spec.train_seed,
+            "test_seeds": seeds, "order": list(task.order), "curves": curves,
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
             "policy": describe, "rows": rows, "media_errors": media_errors,
             "files": dict(getattr(policy, "outbox", None) or {})}

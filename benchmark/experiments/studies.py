@@ -102,9 +102,11 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
         train = sheet if axis == "resolution" else nominal
         for shape in study.shapes:
             for m in study.methods:
-                specs.append(UnitSpec(backend, study.contours[shape], m, episodes, seed, sheet, task,
-                                      study.method_kwargs(m, candidates), str(out), train_sheet=train))
-                owner.append(value)
+                for r in study.runs(m):
+                    specs.append(UnitSpec(backend, study.contours[shape], m, episodes, seed, sheet, task,
+                                          study.method_kwargs(m, candidates), str(out), train_sheet=train,
+                                          train_seed=r))
+                    owner.append(value)
     claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     began = time.perf_counter()

@@ -16,15 +16,18 @@ from pathlib import Path
 from benchmark.core.atomic_io import csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.provenance import versions
+from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.tasks.episode import TaskConfig
 from benchmark.tasks.segment_order import check_searchable
 
-from . import report
+from . import curves, report
 from .cli import StudyArgs
 from .runner import UnitSpec
 
-RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "config.json"]
-RESULT_COLUMNS = ["backend", "shape", "name", "method", "episode", "seed", "score", "symdiff", "status", "steps",
+RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "learning_curves.csv",
+                "learning_curves.png", "config.json"]
+RESULT_COLUMNS = ["backend", "shape", "name", "method", "train_seed", "episode", "seed", "score", "symdiff", "status",
+                  "steps",
                   "updates", "refused_moves", "pinch_points", "wall_s"]
 # Noise-free episodes are deterministic, so repeats only matter with noise; MuJoCo episodes cost
 # ~0.7 s each, and 5 keep the default mujoco study within 10 minutes on 2 cores.
@@ -34,12 +37,12 @@ DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 def build_units(backend: str, study: StudyArgs, episodes: int, seed: int, sheet: SheetConfig, task: TaskConfig,
                 candidates: int, out: Path, train_sheet: SheetConfig | None = None) -> list[UnitSpec]:
-    """One unit per (shape, method), shapes outermost, in the order given."""
+    """One unit per (shape, method, training seed), shapes outermost, in the order given."""
     for shape in study.shapes:
         check_searchable(study.contours[shape], task)
     return [UnitSpec(backend, study.contours[s], m, episodes, seed, sheet, task, study.method_kwargs(m, candidates),
-                     str(out), train_sheet=train_sheet)
-            for s in study.shapes for m in study.methods]
+                     str(out), train_sheet=train_sheet, train_seed=r)
+            for s in study.shapes for m in study.methods for r in study.runs(m)]
 
 
 def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,
@@ -49,22 +52,31 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     rows = [row for unit in units for row in unit["rows"]]
     summary = report.summarise(rows, study.shapes, study.methods)
     title = f"Tensioning methods on the `{backend}` backend ({sheet.rows}x{sheet.cols} mesh, " \
-            f"{episodes} episodes, seed {seed})"
+            f"{episodes} test episodes, seed {seed})"
     timing = report.timing_line(units, study.methods, workers)
+    protocol = report.protocol_line(episodes, seed, study.selection_episodes, study.train_seeds, study.methods)
+    table = report.table_markdown(summary, rows, study.methods, title, command, timing,
+                                  report.rules_line(sheet, task), protocol)
     files = {
         "results.csv": csv_bytes(rows, RESULT_COLUMNS),
         "summary.csv": csv_bytes(summary, report.SUMMARY_COLUMNS),
-        "table.md": report.table_markdown(summary, study.methods, title, command, timing,
-                                          report.rules_line(sheet, task)).encode("utf-8"),
-        "improvement.png": report.plot_improvements(summary, study.methods, title),
+        "table.md": table.encode("utf-8"),
+        "improvement.png": report.plot_improvements(summary, rows, study.methods, title),
     }
+    trained = curves.curve_rows(units)
+    if trained:
+        files["learning_curves.csv"] = csv_bytes(trained, curves.CURVE_COLUMNS)
+        files["learning_curves.png"] = curves.plot_chosen(units, title)
     files["config.json"] = json_bytes({
         "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
         "task": dataclasses.asdict(task), "shapes": study.shapes, "methods": study.methods,
-        "units": [{"shape": u["shape"], "method": u["method"], "key": u["key"], "settings_key": u["settings_key"],
-                   "git_commit": u.get("git_commit"), "order": u["order"],
-                   "policy": u["policy"], "prepare_s": u["prepare_s"], "wall_s": u["wall_s"]} for u in units],
+        "seeds": {"test": test_seeds(seed, episodes), "selection": selection_seeds(seed, study.selection_episodes),
+                  "train": list(range(study.train_seeds))},
+        "units": [{"shape": u["shape"], "method": u["method"], "train_seed": u.get("train_seed", 0), "key": u["key"],
+                   "settings_key": u["settings_key"], "git_commit": u.get("git_commit"), "order": u["order"],
+                   "test_seeds": u.get("test_seeds"), "policy": u["policy"], "prepare_s": u["prepare_s"],
+                   "wall_s": u["wall_s"]} for u in units],
         "versions": versions(), "git_commit": commit, "wall_s_this_invocation": round(wall_s, 2),
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items() if data is not None})
-    return rows, summary, report.table_markdown(summary, study.methods, title, command)
+    return rows, summary, table
