@@ -33,7 +33,13 @@ def test_run_writes_every_file(finished_run):
     assert config["sheet"]["rows"] == 25 and config["versions"]["numpy"]
     assert "python -m benchmark.run" in config["command"]
     table = (finished_run / "table.md").read_text()
-    assert "| mean |" in table and "fixed" in table
+    assert "| **mean** |" in table and "fixed" in table
+    seeds = config["seeds"]
+    assert seeds["test"] == [0, 1] and not set(seeds["test"]) & set(seeds["selection"])  # held out
+    for unit in config["units"]:
+        assert unit["test_seeds"] == seeds["test"]
+        if unit["method"] == "fixed":
+            assert unit["policy"]["selection_seeds"] == seeds["selection"]
 
 
 def test_rerun_resumes_without_recomputing(finished_run, capsys):
