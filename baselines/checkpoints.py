@@ -213,7 +213,8 @@ def load_checkpoint(path: str | Path, task: CuttingTask, backend, expect: dict |
     state = read_weights(path)
     point = tuple(float(v) for v in meta["pinch_point"])
     try:
-        env = DummyVecEnv([env_factory(task, backend, point, meta["action"], meta["seed"])])
+        env = DummyVecEnv([env_factory(task, backend, point, meta["action"], meta["seed"],
+                                       meta["hyperparams"]["levels"])])
         model = make_model(env, len(task.schedule()), meta["hyperparams"], meta["seed"])
         model.policy.load_state_dict(state, strict=True)
         if meta["hyperparams"]["baseline"] == "zero" and any(p.any() for p in model.policy.value_net.parameters()):

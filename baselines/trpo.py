@@ -22,6 +22,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from benchmark.core.errors import InvalidInput, unknown_choice
+from benchmark.core.seeds import training_levels
 from benchmark.envs import suite
 from benchmark.envs.gym_adapter import CuttingEnv
 from benchmark.tasks.episode import CuttingTask
@@ -29,7 +30,8 @@ from benchmark.tasks.episode import CuttingTask
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "trpo.yml"
 HYPERPARAM_KEYS = ("net_arch", "activation", "n_steps", "n_envs", "iterations", "target_kl", "gamma", "gae_lambda",
                    "learning_rate", "n_critic_updates", "batch_size", "cg_max_steps", "cg_damping",
-                   "line_search_max_iter", "line_search_shrinking_factor", "normalize_advantage", "baseline")
+                   "line_search_max_iter", "line_search_shrinking_factor", "normalize_advantage", "baseline", "levels")
+MAX_LEVELS = 100_000
 BASELINES = ("zero", "critic")  # zero: rllab's ZeroBaseline (a value head fixed at 0, never fitted); critic: fitted
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 MAX_LAYERS, MAX_WIDTH = 8, 1024  # net_arch bounds: a tampered setting cannot make the fresh model huge
@@ -79,6 +81,9 @@ def check_hyperparams(params: dict, what: str = "hyperparameters", fix: str = "s
         raise InvalidInput(f"invalid iterations {params['iterations']!r}; valid: integers >= 1")
     if params["baseline"] not in BASELINES:
         raise unknown_choice("baseline", params["baseline"], BASELINES)
+    levels = params["levels"]
+    if not (isinstance(levels, int) and not isinstance(levels, bool) and 1 <= levels <= MAX_LEVELS):
+        raise InvalidInput(f"invalid levels {levels!r}; valid: integers 1..{MAX_LEVELS}")
     return params
 
 
@@ -111,9 +116,11 @@ def _closest_divisor(n: int, target: int) -> int:
     return min(divisors, key=lambda d: (abs(d - target), d))
 
 
-def env_factory(task: CuttingTask, backend, point: tuple[float, float], action: str, seed: int):
-    """A gymnasium environment factory (for a DummyVecEnv) of ``task`` pinched at ``point``."""
-    return lambda: CuttingEnv(suite.make_environment(task, backend, pinch_point=point, action=action, random=seed))
+def env_factory(task: CuttingTask, backend, point: tuple[float, float], action: str, seed: int, levels: int):
+    """A gymnasium environment factory (for a DummyVecEnv) of ``task`` pinched at ``point``, its episodes drawn
+    from the first ``levels`` training levels (:func:`benchmark.core.seeds.training_levels`)."""
+    return lambda: CuttingEnv(suite.make_environment(task, backend, pinch_point=point, action=action, random=seed,
+                                                     levels=training_levels(levels)))
 
 
 def make_model(env: DummyVecEnv, per_env: int, params: dict, seed: int) -> TRPO:
@@ -153,8 +160,8 @@ def untrained(task: CuttingTask, backend, point: tuple[float, float], params: di
     seed_everything(seed)
     n_envs, per_env = batch_layout(params, len(task.schedule()))
     backends = [backend] + [copy.deepcopy(backend) for _ in range(n_envs - 1)]
-    model = make_model(DummyVecEnv([env_factory(task, b, point, action, seed) for b in backends]), per_env,
-                       params, seed)
+    model = make_model(DummyVecEnv([env_factory(task, b, point, action, seed + k, params["levels"])
+                                    for k, b in enumerate(backends)]), per_env, params, seed)
     return model, params["iterations"] * n_envs * per_env
 
 

@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from benchmark.core.atomic_io import check_writable_dir
 from benchmark.core.config import SheetConfig
-from benchmark.core.errors import unknown_choice
+from benchmark.core.errors import InvalidInput, unknown_choice
 from benchmark.core.provenance import command_line
 from benchmark.experiments.axes import AXES, parse_values, sheet_for
 from benchmark.experiments.cli import add_study_args, exit_on_user_error, resolve_study_args, study_executor
@@ -36,7 +37,19 @@ def build_parser() -> argparse.ArgumentParser:
                                "MDRL differs from DRL, as for the seed paper's shape 11)")
     parser.add_argument("--values", default=None, help="comma list of axis values (default: the paper's range)")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--policies-from", default=None, metavar="DIR",
+                        help="a results folder (e.g. results/spring) whose trained candidates of the same settings "
+                             "are copied instead of trained again")
     return parser
+
+
+def check_policies_from(folder: str | None) -> Path | None:
+    """``--policies-from``: an existing folder (InvalidInput otherwise), or None."""
+    if folder is None:
+        return None
+    if not str(folder).strip() or not Path(folder).is_dir():
+        raise InvalidInput(f"invalid --policies-from {folder!r}; valid: an existing results folder, e.g. results/spring")
+    return Path(folder)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,12 +64,14 @@ def main(argv: list[str] | None = None) -> int:
         values = parse_values(args.axis, args.values)
         for value in values:  # validates every value before anything is written
             sheet_for(args.axis, value, SheetConfig())
+        policies_from = check_policies_from(args.policies_from)
         with study_executor(args) as executor:
             out = check_writable_dir(args.out or f"results/robustness/{args.axis}")
             table = run_study(args.axis, values, study, backend=args.backend, episodes=args.episodes, seed=args.seed,
                               candidates=args.candidates, out=out, workers=args.workers,
                               progress=not args.no_progress, command=command, args=vars(args),
-                              overwrite=args.overwrite, executor=executor)
+                              overwrite=args.overwrite, executor=executor,
+                              policies_from=policies_from)
         print(table)
     return 0
 

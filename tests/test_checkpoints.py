@@ -23,6 +23,8 @@ from stable_baselines3.common.save_util import json_to_data
 
 from baselines import checkpoints, trpo
 from baselines.checkpoints import load_checkpoint, read_meta, save_checkpoint
+
+META_NAME = "drl_meta.json"
 from baselines.drl import DRL
 from baselines.trpo import load_hyperparams
 from benchmark.core.contours import BUILTIN_CONTOURS
@@ -150,16 +152,16 @@ def test_old_sb3_format_loads_weights_only(trained, task_backend, tmp_path):
     assert not marker.exists()
 
 
-def test_committed_policies_still_load():
-    """results/*/best.zip are old-format files: every one has valid metadata, and one loads fully."""
-    paths = sorted(ROOT.glob("results/**/policies/*-drl-*/best.zip"))
-    assert paths
-    metas = [read_meta(p) for p in paths]
-    assert all(m["hyperparams"]["baseline"] == "critic" for m in metas)  # written before the setting: a critic
-    [index] = [i for i, m in enumerate(metas) if m["contour_id"] == SHAPE and "table1" in str(paths[i])]
-    task = ordered_task(BUILTIN_CONTOURS[SHAPE], seed=0)  # the study's task seed
-    loaded = DRL.load(paths[index], task, make_backend(metas[index]["backend"]))
-    assert loaded.model is not None
+def test_a_checkpoint_of_an_earlier_release_is_refused_in_one_line(checkpoint, task_backend):
+    """Checkpoints trained before training levels existed (their settings lack ``levels``) cannot say which
+    episodes trained them: refused, naming the file, never half-loaded."""
+    with zipfile.ZipFile(checkpoint) as archive:
+        meta = json.loads(archive.read(META_NAME))
+    del meta["hyperparams"]["levels"]
+    _rewrite(checkpoint, {META_NAME: json.dumps(meta)})
+    with pytest.raises(InvalidInput) as err:
+        DRL.load(checkpoint, *task_backend)
+    _one_line_refusal(err, checkpoint, "levels")
 
 
 # -- tampered files --------------------------------------------------------------------------------

@@ -26,6 +26,9 @@ default:
   line_search_max_iter: 10
   line_search_shrinking_factor: 0.8
   normalize_advantage: true
+  levels: 200                 # training levels: every training episode's seed (its run-to-run variation) is one of
+                              # 200 fixed seeds, never a selection or test seed (benchmark/core/seeds.py); their
+                              # settled sheets are computed once per process
 
 # Per-task entries override keys of `default`, e.g.
 # cut_17_meander:

@@ -67,9 +67,13 @@ def _what(spec: UnitSpec) -> str:
     return f"unit shape {spec.contour.id} / {spec.method}"
 
 
-def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, store) -> list[tuple[str, Outcome]]:
+def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, store,
+        policies_from: Path | None = None) -> list[tuple[str, Outcome]]:
     """Run ``specs`` through ``executor``; ``store(j, record)`` for each finished unit (written already).
 
+    ``policies_from``: another results folder whose trained candidates are copied instead of trained
+    again when their metadata matches (same training settings and code: the same training key),
+    e.g. a robustness study reusing Table 1's policies. Only the metadata JSON is read to match.
     Returns the failed jobs as (what, outcome), in the order they failed.
     """
     failures: list[tuple[str, Outcome]] = []
@@ -101,7 +105,7 @@ def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, sto
     if not plans:
         return failures
 
-    from baselines.checkpoints import matches  # noqa: PLC0415 - torch only where something trains
+    from baselines.checkpoints import MAX_FILE_BYTES, matches  # noqa: PLC0415 - torch only where something trains
 
     trainings: list[tuple[int, Path, Job]] = []
     ready = 0
@@ -110,6 +114,11 @@ def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, sto
         for job in plan["jobs"]:
             path = folder / job["path"]
             if matches(path, job["meta"]):  # trained by an earlier run: not repeated
+                ready += 1
+                continue
+            donor = None if policies_from is None else Path(policies_from) / "policies" / folder.name / job["path"]
+            if donor is not None and matches(donor, job["meta"]) and donor.stat().st_size <= MAX_FILE_BYTES:
+                write_bytes_atomic(path, donor.read_bytes())  # this folder keeps its own copy
                 ready += 1
                 continue
             label = f"candidate {job['path']} of {_what(specs[j])}"

@@ -205,12 +205,12 @@ def load_unit(spec: UnitSpec, out: Path) -> tuple[dict | None, str | None]:
 
 
 def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool = True,
-              executor: Executor | None = None) -> list[dict]:
+              executor: Executor | None = None, policies_from: Path | None = None) -> list[dict]:
     """Run (or load, when already finished) every unit; returns the unit records in ``specs`` order.
 
     The jobs go through ``executor`` (default: a local pool of ``workers``); a learned unit is
     split into candidate trainings (:mod:`benchmark.experiments.phases`) so that they spread over
-    the workers. Only this process writes files. A failed job does not stop the others: the
+    the workers; ``policies_from`` names a results folder whose matching trained candidates are copied. Only this process writes files. A failed job does not stop the others: the
     finished units are stored, then the first failure is raised (BenchmarkError: one line).
     """
     done: dict[int, dict] = {}
@@ -235,7 +235,7 @@ def run_units(specs: list[UnitSpec], out: Path, workers: int = 1, progress: bool
     bar.add(len(specs), done=len(done))
     try:
         failures = phases.run(executor, [specs[i] for i in todo], out, bar,
-                              lambda j, record: done.__setitem__(todo[j], record))
+                              lambda j, record: done.__setitem__(todo[j], record), policies_from)
     finally:
         bar.close()
         if own:

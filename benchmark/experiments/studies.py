@@ -87,7 +87,7 @@ def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, c
 
 def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episodes: int, seed: int, candidates: int,
               out: Path, workers: int, progress: bool, command: str, args: dict, overwrite: bool = False,
-              executor=None) -> str:
+              executor=None, policies_from: Path | None = None) -> str:
     """Run the study of ``axis`` over ``values`` and write its files into ``out``; returns the table.
 
     Refuses (InvalidInput) to replace result files of ``out`` made with other settings unless ``overwrite``.
@@ -110,7 +110,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     began = time.perf_counter()
-    units = run_units(specs, out, workers=workers, progress=progress, executor=executor)
+    units = run_units(specs, out, workers=workers, progress=progress, executor=executor, policies_from=policies_from)
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"

@@ -106,7 +106,7 @@ class Backend(abc.ABC):
     def reset(self, seed: int | None = None) -> None:
         """Put the sheet at rest, uncut and unpinched; seed the process-noise stream."""
 
-    SETTLED_CACHE_SIZE = 256  # settled sheets kept per backend class (seeded variation: one per episode seed)
+    SETTLED_CACHE_SIZE = 512  # settled sheets kept per backend class (seeded variation: one per episode seed)
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

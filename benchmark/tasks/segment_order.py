@@ -2,7 +2,8 @@
 
 The seed paper's step 4 ("we assume there is no selected pinch point"): each
 cutting order of the contour's segments is cut once with no tensioning on a
-reference backend (noise off, seed 0) and the order with the best 2017 grid
+reference backend (noise off, the "fixed" variation: one exact replay, drawn from no
+episode seed, so the choice uses none of the test or selection episodes) and the order with the best 2017 grid
 score is kept (ties: the earlier permutation, the contour's own order first).
 Every method and every backend then cuts in that order, so that backends are
 compared on the same task. The reference backend is the ``spring`` mesh unless
@@ -54,7 +55,7 @@ def reference_order(contour: Contour, config: SheetConfig, task_config: TaskConf
         if n_scripted == CuttingTask(contour, config, task_config).n_segments:
             return reference_order(contour, config, scripted, backend_factory)
     check_searchable(contour, task_config)
-    reference = config.replace(noise_sigma=0.0)
+    reference = config.replace(noise_sigma=0.0, variation="fixed")
     key = (contour.id, contour.closed, contour.points.tobytes(), reference, task_config, backend_factory)
     if key in _ORDER_CACHE:
         return _ORDER_CACHE[key]

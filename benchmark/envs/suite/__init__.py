@@ -105,11 +105,13 @@ def _is_number(value) -> bool:
 
 
 def make_environment(task: CuttingTask, backend: Backend, pinch_point="default", action: str = "discrete",
-                     random=0, track_cut_path: bool = False, media=None, **environment_kwargs) -> control.Environment:
+                     random=0, track_cut_path: bool = False, media=None, levels: list[int] | None = None,
+                     **environment_kwargs) -> control.Environment:
     """A dm-control environment over an existing cutting task and backend (what DRL trains on).
 
     ``pinch_point``: (x, y) sim units, None (no tension) or "default" (:func:`default_pinch_point`).
     ``track_cut_path`` maps the scissors to the material each update (only needed for symdiff).
+    ``levels``: the seeds episodes are drawn from (a learner's training levels), None for any seed.
     ``media``: a :class:`benchmark.media.observers.MediaOptions`; every episode is then recorded (.rrd) and/or
     filmed (.mp4) under its folders, like ``benchmark.run --record/--video``.
     """
@@ -121,7 +123,7 @@ def make_environment(task: CuttingTask, backend: Backend, pinch_point="default",
         seed = random if isinstance(random, (int, np.integer)) else 0
         pinch_point = default_pinch_point(task, int(seed))
     suite_task = CuttingSuiteTask(task, pinch_point, action=action, random=random,
-                                  media=media.validate() if media is not None else None)
+                                  media=media.validate() if media is not None else None, levels=levels)
     if suite_task.pinch is not None:
         check_on_sheet(task.config, *suite_task.pinch, "pinch_point")
     physics = Physics(Episode(task, backend, track_cut_path=track_cut_path))

@@ -51,16 +51,23 @@ class CuttingSuiteTask(control.Task):
         pinch_point: (x, y) sim units where the arm pinches at the start, or None (no tension).
         action: "discrete" or "continuous".
         random: int seed (or a ``np.random.RandomState``) of the per-episode backend seeds.
+        levels: when given, the episode seeds are drawn (with ``random``) from this list of seeds, e.g. a
+            learner's training levels (:func:`benchmark.core.seeds.training_levels`); else from [0, 2**31 - 1).
         media: optional :class:`benchmark.media.observers.MediaOptions`: each episode is recorded and/or filmed.
     """
 
-    def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0, media=None):
+    def __init__(self, task: CuttingTask, pinch_point, action: str = "discrete", random=0, media=None,
+                 levels: list[int] | None = None):
         if action not in ACTIONS:
             raise unknown_choice("action", action, ACTIONS)
         self.cutting = task
         self.action = action
         self.pinch = None if pinch_point is None else _check_point(pinch_point)
         self._random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
+        if levels is not None and (not len(levels) or not all(isinstance(v, (int, np.integer)) and v >= 0
+                                                              for v in levels)):
+            raise InvalidInput(f"invalid levels {levels!r}; valid: a non-empty list of seeds >= 0, or None")
+        self.levels = None if levels is None else [int(v) for v in levels]
         self._score: float | None = None
         self.media = media
         self._observer = None
@@ -89,7 +96,10 @@ class CuttingSuiteTask(control.Task):
 
     # -- episode -------------------------------------------------------------------------
     def initialize_episode(self, physics: Physics) -> None:
-        seed = int(self._random.randint(2**31 - 1))
+        if self.levels is None:
+            seed = int(self._random.randint(2**31 - 1))
+        else:
+            seed = self.levels[int(self._random.randint(len(self.levels)))]
         self.episode_seed = seed  # the backend seed of this episode (its run-to-run variation and noise)
         self._score = None
         self.close_media()
