@@ -29,16 +29,41 @@ def test_rank_agreement_is_perfect_for_identical_backends():
     assert taus == {1: 1.0, 2: 1.0} and math.isclose(rho, 1.0)
 
 
-def test_disagreement_is_flagged():
-    s = summaries(True)
+def episode_rows(means: dict[tuple[int, str], float], spread: float, n: int = 10) -> list[dict]:
+    """n scored episodes per (shape, method): the mean plus a symmetric pattern of half-width ``spread``."""
+    offsets = np.linspace(-spread, spread, n)
+    return [{"shape": shape, "method": method, "seed": k, "score": mean + offsets[k], "status": "ok"}
+            for (shape, method), mean in means.items() for k in range(n)]
+
+
+MEANS = {(1, "no-tension"): -50, (1, "fixed"): -30, (1, "analytic"): -40,
+         (2, "no-tension"): -40, (2, "fixed"): -20, (2, "analytic"): -30}
+
+
+def _table(s, rows):
     taus, rho = rank_agreement(s, [1, 2], ["no-tension", "fixed", "analytic"])
-    assert taus[1] == 1.0 and taus[2] < 1.0
     deformation = [{"pull": "+y", "point": "(1, 2)", "rms_diff": 1.0, "rms_spring": 2.0, "rms_mujoco": 3.0}]
-    text = compare_markdown(s, [1, 2], ["no-tension", "fixed", "analytic"], taus, rho, deformation, "cmd")
-    row1 = next(line for line in text.splitlines() if line.startswith("| 1 |"))
-    row2 = next(line for line in text.splitlines() if line.startswith("| 2 |"))
+    text = compare_markdown(s, [1, 2], ["no-tension", "fixed", "analytic"], taus, rho, deformation, "cmd",
+                            rows=rows)
+    return text, [next(line for line in text.splitlines() if line.startswith(f"| {k} |")) for k in (1, 2)]
+
+
+def test_a_swap_beyond_the_cis_is_a_disagreement():
+    """Shape 2: fixed beats analytic by 10 points on spring, loses by 5 on mujoco; scores within +/- 1."""
+    s = summaries(True)
+    flipped = {**MEANS, (2, "fixed"): -35}
+    text, (row1, row2) = _table(s, {"spring": episode_rows(MEANS, 1.0), "mujoco": episode_rows(flipped, 1.0)})
     assert "disagree" not in row1 and "**disagree**" in row2
+    assert "disagree beyond the CIs on 1 of 2 shapes" in text and "fixed > analytic on spring" in text
     assert "Spearman" in text and "| +y |" in text
+
+
+def test_a_swap_within_the_cis_is_no_disagreement():
+    """The same swap, but the episodes spread over +/- 30 points: the differences are within their CIs."""
+    s = summaries(True)
+    flipped = {**MEANS, (2, "fixed"): -35}
+    text, rows = _table(s, {"spring": episode_rows(MEANS, 30.0), "mujoco": episode_rows(flipped, 30.0)})
+    assert not any("disagree" in row for row in rows) and "disagree beyond the CIs on 0 of 2 shapes" in text
 
 
 def test_static_check_is_zero_for_a_backend_against_itself():
@@ -68,15 +93,10 @@ def test_compare_cli_runs_both_backends(tmp_path):
 
 
 def test_a_tie_on_one_backend_is_no_disagreement():
-    """Analytic equals no-tension on mujoco (improvement 0.0) and is a little worse on spring: the methods are
-    not ordered the opposite way (a tie), and 0.0 has no sign: no disagreement. A strict swap is one."""
-    from benchmark.experiments.comparison import discordant
-
+    """Analytic equals no-tension on mujoco (every episode the same score) and is worse on spring: a tie has no
+    sign, so it is no disagreement."""
     s = summaries(False)
-    s["spring"][5].update(score_mean=-42, improvement=-0.05)
-    s["mujoco"][5].update(score_mean=-40, improvement=0.0)
-    taus, rho = rank_agreement(s, [1, 2], ["no-tension", "fixed", "analytic"])
-    text = compare_markdown(s, [1, 2], ["no-tension", "fixed", "analytic"], taus, rho, [], "cmd")
-    rows = [line for line in text.splitlines() if line.startswith(("| 1 |", "| 2 |"))]
-    assert len(rows) == 2 and not any("disagree" in row for row in rows) and "disagree on 0 of 2 shapes" in text
-    assert not discordant([1, 2, 2], [1, 2, 3]) and discordant([1, 2], [2, 1])
+    tie = {**MEANS, (2, "analytic"): -40}
+    worse = {**MEANS, (2, "analytic"): -45}
+    text, rows = _table(s, {"spring": episode_rows(worse, 1.0), "mujoco": episode_rows(tie, 0.0)})
+    assert not any("disagree" in row for row in rows) and "disagree beyond the CIs on 0 of 2 shapes" in text

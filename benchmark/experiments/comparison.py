@@ -25,7 +25,7 @@ from benchmark.core.provenance import git_commit, versions
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import TaskConfig
 
-from . import report
+from . import report, statistics
 from .cli import StudyArgs
 from .results_folder import claim
 from .runner import run_units
@@ -86,21 +86,38 @@ def rank_agreement(summaries: dict[str, list[dict]], shapes: list[int], methods:
     return taus, rho
 
 
-def discordant(xs, ys) -> bool:
-    """Whether two scorings order some pair strictly the opposite way (ties on either side do not count)."""
-    return any((xs[i] - xs[j]) * (ys[i] - ys[j]) < 0 for i in range(len(xs)) for j in range(i + 1, len(xs)))
+def _scores(rows: list[dict], shape: int, method: str) -> np.ndarray:
+    return np.asarray([float(r["score"]) for r in rows if r["shape"] == shape and r["method"] == method
+                       and r["status"] in statistics.SCORED], dtype=float)
 
 
-def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command, rules: str = "") -> str:
+def significant_disagreement(rows: dict[str, list[dict]], shape: int, methods: list[str]) -> list[str]:
+    """What the backends disagree on for ``shape``, beyond the 95 % CIs: a pair of methods whose mean scores
+    differ with opposite signs on the two backends, each difference's CI excluding 0 (``"i > j"`` on one,
+    ``"i < j"`` on the other); an empty list when every difference is within its CI or agrees."""
+    a, b = BACKEND_PAIR
+    found = []
+    for i, mi in enumerate(methods):
+        for mj in methods[i + 1:]:
+            signs = [statistics.stratified_difference([(_scores(rows[k], shape, mi), _scores(rows[k], shape, mj))])
+                     .excludes_zero() for k in (a, b)]
+            if signs[0] * signs[1] == -1:
+                found.append(f"{mi} {'>' if signs[0] > 0 else '<'} {mj} on {a}, the opposite on {b}")
+    return found
+
+
+def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command, rules: str = "",
+                     rows: dict[str, list[dict]] | None = None) -> str:
     a, b = BACKEND_PAIR
     get = {k: {(e["shape"], e["method"]): e for e in s} for k, s in summaries.items()}
     others = [m for m in methods if m != "no-tension"]
     lines = [f"# Backend comparison: `{a}` vs `{b}`", "", f"Produced by: `{command}`", ""]
     lines += ([rules, ""] if rules else []) + [
              ("Scores are the 2017 grid score (-score, 0 perfect); improvements in % over no-tension. "
-              "**disagree** marks a shape where the backends order two methods the opposite way (one strictly "
-              "above the other on one backend, strictly below on the other; a tie on either is no disagreement) "
-              "or where the improvements have strictly opposite signs."), "",
+              "**disagree** marks a shape where the backends order two methods the opposite way beyond the "
+              "confidence intervals: on each backend the difference of the two methods' mean scores has a 95 % "
+              "bootstrap CI that excludes 0, and the signs are opposite (a difference within its CI, or a tie, "
+              "is no disagreement)."), "",
              "| shape | " + " | ".join(f"no-tension {k}" for k in BACKEND_PAIR) + " | "
              + " | ".join(f"{m} {k}" for m in others for k in BACKEND_PAIR) + " | tau | |",
              "|" + "---|" * (3 + 2 * len(others) + 2)]
@@ -108,23 +125,21 @@ def compare_markdown(summaries, shapes, methods, taus, rho, deformation, command
     for shape in shapes:
         cells = [str(shape)] + [report.pm(get[k][(shape, "no-tension")]["score_mean"],
                                            get[k][(shape, "no-tension")]["score_std"]) for k in BACKEND_PAIR]
-        flip = False
         for m in others:
-            va, vb = (get[k][(shape, m)].get("improvement", np.nan) for k in BACKEND_PAIR)
-            flip |= bool(np.isfinite(va) and np.isfinite(vb) and va * vb < 0)
-            cells += [report.pct(va), report.pct(vb)]
+            cells += [report._cell(get[k].get((shape, m)), "improvement") for k in BACKEND_PAIR]
         tau = taus[shape]
-        disagree = flip or discordant([get[a][(shape, m)]["score_mean"] for m in methods],
-                                      [get[b][(shape, m)]["score_mean"] for m in methods])
-        disagreements += [shape] if disagree else []
+        found = significant_disagreement(rows, shape, methods) if rows is not None else []
+        disagree = bool(found)
+        disagreements += [(shape, found)] if disagree else []
         cells += [f"{tau:+.2f}" if np.isfinite(tau) else "n/a", "**disagree**" if disagree else ""]
         lines.append("| " + " | ".join(cells) + " |")
     finite = [t for t in taus.values() if np.isfinite(t)]
     mean_tau = float(np.mean(finite)) if finite else float("nan")
     lines += ["", (f"Rank agreement: mean Kendall tau over shapes {mean_tau:+.2f}; "
                    f"Spearman rho over all (shape, method) improvements {rho:+.2f}."), "",
-              (f"The backends disagree on {len(disagreements)} of {len(shapes)} shapes"
-               + (f" ({', '.join(map(str, disagreements))})." if disagreements else ".")), "",
+              (f"The backends disagree beyond the CIs on {len(disagreements)} of {len(shapes)} shapes"
+               + (": " + "; ".join(f"{s}: {', '.join(f)}" for s, f in disagreements) + "." if disagreements
+                  else ".")), "",
               "## Static deformation check", "",
               "Same pinch, pulled 30 units (one per update) and held 60 updates, on both settled sheets.", "",
               "| pull | pinch | RMS difference | fraction of the displacement | "
@@ -148,19 +163,20 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
              for backend in BACKEND_PAIR}
     claim(out, COMPARE_FILES, [s.settings_key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
     commit = git_commit()  # read before any result file is rewritten
-    summaries, records = {}, []
+    summaries, records, rows = {}, [], {}
     began = time.perf_counter()
     for backend in BACKEND_PAIR:
         units = run_units(specs[backend], check_writable_dir(runs / backend), workers=workers, progress=progress,
                           executor=executor)
-        summaries[backend] = report.summarise([r for u in units for r in u["rows"]], study.shapes, study.methods)
+        rows[backend] = [r for u in units for r in u["rows"]]
+        summaries[backend] = report.summarise(rows[backend], study.shapes, study.methods)
         records += [{"backend": backend, "shape": u["shape"], "method": u["method"], "key": u["key"],
                      "settings_key": u["settings_key"], "git_commit": u.get("git_commit"),
                      "wall_s": u["wall_s"]} for u in units]
     taus, rho = rank_agreement(summaries, study.shapes, study.methods)
     deformation = static_check(sheet)
     text = compare_markdown(summaries, study.shapes, study.methods, taus, rho, deformation, command,
-                            report.rules_line(sheet, TaskConfig()))
+                            report.rules_line(sheet, TaskConfig()), rows)
     write_files_atomic({
         out / "compare.csv": csv_bytes([e for s in summaries.values() for e in s], report.SUMMARY_COLUMNS),
         out / "compare.md": text.encode("utf-8"),

@@ -105,7 +105,7 @@ def _cell(entry: dict | None, key: str) -> str:
         return "n/a (see below)"
     text = statistics.Interval(entry.get(key, math.nan), entry.get(f"{key}_low", math.nan),
                                entry.get(f"{key}_high", math.nan)).text()
-    text += f" ({entry['failed']} failed)" if entry["failed"] else ""
+    text += f" ({entry['failed']} failed)" if entry.get("failed") else ""
     return text + (f" ({entry['leaks']} leaked)" if entry.get("leaks") else "")
 
 

@@ -82,15 +82,15 @@ def run_improvements(rows: list[dict], shape: int, method: str, metric: str = "s
     return np.asarray(out, dtype=float)
 
 
-def _mean_of_means(*samples, axis=-1):
+def mean_of_means(*samples, axis=-1):
     return np.mean([np.mean(s, axis=axis) for s in samples], axis=0)
 
 
-def _iqm(*samples, axis=-1):
+def iqm(*samples, axis=-1):
     return stats.trim_mean(np.concatenate(samples, axis=axis), 0.25, axis=axis)
 
 
-def _bootstrap(samples: list[np.ndarray], statistic) -> Interval:
+def bootstrap(samples: list[np.ndarray], statistic) -> Interval:
     value = float(statistic(*samples))
     if any(len(s) < 2 for s in samples) or all(np.ptp(s) == 0 for s in samples):
         return Interval(value, value, value) if all(len(s) >= 2 for s in samples) else Interval(value, *[math.nan] * 2)
@@ -103,7 +103,7 @@ def contour_interval(runs: np.ndarray) -> Interval:
     """The mean improvement of one contour's runs and its 95 % bootstrap CI."""
     if not len(runs):
         return NAN
-    return _bootstrap([runs], _mean_of_means)
+    return bootstrap([runs], mean_of_means)
 
 
 @dataclass(frozen=True)
@@ -130,12 +130,22 @@ def summarise_method(rows: list[dict], shapes: list[int], method: str, metric: s
         return MethodSummary(method, NAN, NAN, float("nan"), per_contour, 0, 0, 0, 0)
     means = [float(np.mean(r)) for r in defined]
     signs = [per_contour[s].excludes_zero() for s in shapes if len(runs[s])]
-    return MethodSummary(method, _bootstrap(defined, _mean_of_means), _bootstrap(defined, _iqm), float(np.std(means)),
+    return MethodSummary(method, bootstrap(defined, mean_of_means), bootstrap(defined, iqm), float(np.std(means)),
                          per_contour, signs.count(1), signs.count(-1), len(defined), sum(len(r) for r in defined))
 
 
-def difference_interval(a: np.ndarray, b: np.ndarray) -> Interval:
-    """Mean of ``a`` minus mean of ``b`` (independent samples) with a 95 % bootstrap CI."""
-    if not len(a) or not len(b):
+def stratified_difference(pairs: list[tuple[np.ndarray, np.ndarray]]) -> Interval:
+    """Mean over strata (contours, axis values) of method a's mean run minus that of method b, with a 95 %
+    stratified bootstrap CI (every stratum's runs of each method resampled on their own).
+
+    ``pairs``: per stratum (a's runs, b's runs); strata where either has fewer than 2 runs are left out.
+    """
+    pairs = [(x, y) for x, y in pairs if len(x) >= 2 and len(y) >= 2]
+    if not pairs:
         return NAN
-    return _bootstrap([a, b], lambda x, y, axis=-1: np.mean(x, axis=axis) - np.mean(y, axis=axis))
+    k = len(pairs)
+
+    def statistic(*samples, axis=-1):
+        return mean_of_means(*samples[:k], axis=axis) - mean_of_means(*samples[k:], axis=axis)
+
+    return bootstrap([x for x, _ in pairs] + [y for _, y in pairs], statistic)

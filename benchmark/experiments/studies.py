@@ -19,6 +19,7 @@ import numpy as np
 from benchmark.core.atomic_io import csv_bytes, figure_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.provenance import git_commit, versions
+from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.tasks.episode import TaskConfig
 from benchmark.tasks.segment_order import check_searchable
 
@@ -42,7 +43,8 @@ def summarise_axis(rows: list[dict], values: list, shapes: list[int], methods: l
 
 
 def plot_axis(summary: list[dict], methods: list[str], axis: str, title: str) -> bytes:
-    """The three panels of a robustness study (symdiff, both improvements) against the axis, PNG bytes."""
+    """The seed paper's Figs. 5 and 6: each method's improvement over no-tension against the axis with 95 %
+    CI whiskers (grid score, symdiff), and the no-tension symmetric difference; PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -53,17 +55,22 @@ def plot_axis(summary: list[dict], methods: list[str], axis: str, title: str) ->
     for method in methods:
         mine = [e for e in summary if e["method"] == method]
         xs = [e["value"] for e in mine]
-        style = {"marker": "o", "label": method, "color": colours[method]}
-        axes[0].errorbar(xs, [e["symdiff_mean"] for e in mine], [e["symdiff_std"] for e in mine], capsize=3, **style)
-        if method != "no-tension":
-            axes[1].plot(xs, [100 * e.get("improvement", np.nan) for e in mine], **style)
-            axes[2].plot(xs, [100 * e.get("improvement_symdiff", np.nan) for e in mine], **style)
+        style = {"marker": "o", "label": method, "color": colours[method], "capsize": 3}
+        axes[0].errorbar(xs, [e["symdiff_mean"] for e in mine], [e["symdiff_std"] for e in mine], **style)
+        if method == "no-tension":
+            continue
+        for ax, key in ((axes[1], "improvement"), (axes[2], "improvement_symdiff")):
+            value = np.array([100 * e.get(key, np.nan) for e in mine])
+            low = np.array([100 * e.get(f"{key}_low", np.nan) for e in mine])
+            high = np.array([100 * e.get(f"{key}_high", np.nan) for e in mine])
+            ax.errorbar(xs, value, np.nan_to_num(np.vstack([value - low, high - value])), **style)
     for ax in axes[1:]:  # a near-zero no-tension error makes ratios explode; keep the readable range
         low, high = ax.get_ylim()
-        ax.set_ylim(max(low, -100), min(high, 100))
-    axes[0].set_ylabel("symmetric difference (sim units²)")
-    axes[1].set_ylabel("improvement, grid score (%)")
-    axes[2].set_ylabel("improvement, symdiff (%)")
+        ax.set_ylim(max(low, -150), min(high, 150))
+        ax.axhline(0, color="k", lw=0.8)
+    axes[0].set_ylabel("symmetric difference (sim units², mean ± std)")
+    axes[1].set_ylabel("improvement, grid score (%, 95 % CI)")
+    axes[2].set_ylabel("improvement, symdiff (%, 95 % CI)")
     for ax in axes:
         ax.set_xlabel(AXES[axis][0])
         ax.grid(alpha=0.3)
@@ -73,15 +80,22 @@ def plot_axis(summary: list[dict], methods: list[str], axis: str, title: str) ->
     return figure_bytes(fig, dpi=100)
 
 
-def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str, rules: str = "") -> str:
-    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([rules, ""] if rules else []) + [
-             (f"| {AXES[axis][0]} | method | grid score | symdiff (sim units²) | improvement score (%) | "
-              "improvement symdiff (%) | failed | leaked |"), "|---|---|---|---|---|---|---|---|"]
+def table_axis(summary: list[dict], methods: list[str], axis: str, title: str, command: str, rules: str = "",
+               protocol: str = "") -> str:
+    lines = [f"# {title}", "", f"Produced by: `{command}`", ""] + ([protocol, ""] if protocol else []) \
+        + ([rules, ""] if rules else []) + [
+             (f"| {AXES[axis][0]} | method | runs | grid score | symdiff (sim units²) | improvement score (%, 95 % CI) | "
+              "improvement symdiff (%, 95 % CI) | failed | leaked |"), "|---|---|---|---|---|---|---|---|---|"]
     for e in summary:
-        lines.append(f"| {e['value']:g} | {e['method']} | {report.pm(e['score_mean'], e['score_std'])} | "
-                     f"{report.pm(e['symdiff_mean'], e['symdiff_std'], 0)} | "
-                     f"{report.pct(e.get('improvement', float('nan')))} | "
-                     f"{report.pct(e.get('improvement_symdiff', float('nan')))} | {e['failed']} | {e['leaks']} |")
+        cells = [report._cell(e, key) if e["method"] != "no-tension" else "" for key in
+                 ("improvement", "improvement_symdiff")]
+        lines.append(f"| {e['value']:g} | {e['method']} | {e['episodes']} | {report.pm(e['score_mean'], e['score_std'])} | "
+                     f"{report.pm(e['symdiff_mean'], e['symdiff_std'], 0)} | {cells[0]} | {cells[1]} | "
+                     f"{e['failed']} | {e['leaks']} |")
+    missing = [e for e in summary if e.get("reason")]
+    if missing:
+        lines += ["", "Could not run (n/a above): " + "; ".join(
+            f"{e['value']:g} shape {e['shape']} {e['method']}: {e['reason']}" for e in missing) + "."]
     return "\n".join(lines) + "\n"
 
 
@@ -114,7 +128,8 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"
-    table = table_axis(summary, study.methods, axis, title, command, report.rules_line(nominal, task))
+    protocol = report.protocol_line(episodes, seed, study.selection_episodes, study.train_seeds, study.methods)
+    table = table_axis(summary, study.methods, axis, title, command, report.rules_line(nominal, task), protocol)
     files = {
         "results.csv": csv_bytes(rows, ["value"] + RESULT_COLUMNS),
         "summary.csv": csv_bytes(summary, ["value"] + report.SUMMARY_COLUMNS),
@@ -123,7 +138,10 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     }
     files["config.json"] = json_bytes({
         "command": command, "args": args, "values": values, "nominal": dataclasses.asdict(nominal),
-        "units": [{"value": value, "shape": u["shape"], "method": u["method"], "key": u["key"],
+        "seeds": {"test": test_seeds(seed, episodes), "selection": selection_seeds(seed, study.selection_episodes),
+                  "train": list(range(study.train_seeds))},
+        "units": [{"value": value, "shape": u["shape"], "method": u["method"], "train_seed": u.get("train_seed", 0),
+                   "key": u["key"], "test_seeds": u.get("test_seeds"),
                    "settings_key": u["settings_key"], "git_commit": u.get("git_commit"),
                    "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
         "versions": versions(), "git_commit": commit,

@@ -1,0 +1,183 @@
+"""The study's report, ``results/README.md``, written from the results folders and nothing else.
+
+Every figure in the report is read from a folder's ``results.csv``, ``summary.csv`` and
+``config.json`` (each written by the command it names) or computed from them here (aggregates,
+claims); nothing is typed in. The command line over it is ``python -m benchmark.report``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+from benchmark.core.atomic_io import write_bytes_atomic
+from benchmark.core.errors import InvalidInput
+from benchmark.core.provenance import git_commit
+
+from . import claims, report
+
+MAX_BYTES = 64 * 2**20  # a results file larger than this is not one of ours
+TABLE1_FOLDERS = [("table1", "Table 1, `spring` backend"), ("mujoco", "Table 1, `mujoco` backend"),
+                  ("spring", "The default run (README command 1), `spring` backend")]
+STUDY_FOLDERS = [("robustness/noise", "Robustness to process noise (the seed paper's Fig. 5)"),
+                 ("robustness/gravity", "Robustness to gravity (the seed paper's Fig. 6)"),
+                 ("robustness/resolution", "Robustness to mesh resolution")]
+NUMERIC = {"shape": int, "seed": int, "train_seed": int, "episode": int, "score": float, "symdiff": float,
+           "value": float}
+
+
+def _text(path: Path) -> str:
+    if path.stat().st_size > MAX_BYTES:
+        raise InvalidInput(f"{str(path)!r} is larger than {MAX_BYTES} bytes; valid: a results file of this suite")
+    return path.read_text(encoding="utf-8")
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The episode rows of a ``results.csv``, numbers parsed (nan where empty)."""
+    rows = []
+    for row in csv.DictReader(io.StringIO(_text(path))):
+        for key, kind in NUMERIC.items():
+            if key in row:
+                try:
+                    row[key] = kind(row[key]) if row[key] != "" else (0 if kind is int else math.nan)
+                except ValueError:
+                    raise InvalidInput(f"{str(path)!r}: column {key} holds {row[key]!r}; valid: numbers") from None
+        rows.append(row)
+    return rows
+
+
+def read_config(folder: Path) -> dict:
+    try:
+        config = json.loads(_text(folder / "config.json"))
+    except (OSError, ValueError) as err:
+        raise InvalidInput(f"cannot read {str(folder / 'config.json')!r} ({type(err).__name__}); valid: a results "
+                           "folder written by benchmark.run, benchmark.study or benchmark.compare") from None
+    if not isinstance(config, dict):
+        raise InvalidInput(f"{str(folder / 'config.json')!r} is not a JSON object; valid: a results folder")
+    return config
+
+
+def provenance(config: dict) -> str:
+    """Command, wall time, commit and the main package versions of a folder, as one markdown paragraph."""
+    versions = config.get("versions") or {}
+    names = ("python", "numpy", "numba", "mujoco", "torch", "stable_baselines3", "sb3_contrib")
+    shown = ", ".join(f"{n} {versions[n]}" for n in names if versions.get(n))
+    units = config.get("units") or []
+    compute = sum(float(u.get("wall_s", 0.0)) for u in units) / 60
+    commits = sorted({u.get("git_commit") for u in units if u.get("git_commit")})
+    wall = config.get("wall_s_this_invocation")
+    wall_text = f"{float(wall) / 60:.1f} min" if wall is not None else "not recorded"
+    return (f"Command: `{config.get('command', '?')}`. Wall time of that command: {wall_text} "
+            f"(workers: {config.get('args', {}).get('workers', '?')}); compute summed over its {len(units)} units: "
+            f"{compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
+            f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.")
+
+
+def aggregate_table(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str]:
+    """Per method: mean and IQM with stratified bootstrap CIs, std across shapes, contours improved / worse."""
+    agg = report.aggregates(rows, shapes, methods)
+    lines = ["| method | mean improvement (%, 95 % CI) | IQM (%, 95 % CI) | std across shapes (%) | "
+             "contours improved / worse (CI) | runs |", "|---|---|---|---|---|---|"]
+    for m in methods:
+        if m == "no-tension":
+            continue
+        a = agg[("improvement", m)]
+        lines.append(f"| {m} | {a.mean.text()} | {a.iqm.text()} | {report.pct(a.std)} | "
+                     f"{a.improved} / {a.worse} of {a.contours} | {a.runs} |")
+    return lines
+
+
+def _claim_rows(verdicts: list[claims.Verdict]) -> list[str]:
+    lines = ["| claim | source | verdict | figures |", "|---|---|---|---|"]
+    lines += [f"| {v.claim} | {v.source} | **{v.verdict}** | {v.figures} |" for v in verdicts]
+    return lines
+
+
+def claims_for(table1: tuple[list[dict], list[int], list[str]] | None, noise: list[dict] | None,
+               gravity: list[dict] | None) -> list[claims.Verdict]:
+    """The seed paper's and the 2017 study's claims against the spring Table 1 and robustness studies."""
+    seed, study2017 = "seed paper (MDRL, 2019)", "2017 study (Thananjeyan et al.)"
+    out: list[claims.Verdict] = []
+    rows, shapes, methods = table1 if table1 else ([], [], [])
+    have = set(methods)
+    if {"drl", "mdrl"} <= have:
+        out.append(claims.beats(rows, shapes, "mdrl", "drl", "MDRL beats DRL on average", seed))
+        out.append(claims.smaller_spread(rows, shapes, "mdrl", "drl", "MDRL has the smaller std across shapes", seed))
+    else:
+        out += [claims.Verdict(c, seed, claims.MISSING, "drl or mdrl not in Table 1")
+                for c in ("MDRL beats DRL on average", "MDRL has the smaller std across shapes")]
+    others = [m for m in ("fixed", "drl", "mdrl") if m in have]
+    out.append(claims.worst(rows, shapes, "analytic", others, "analytic is the worst method", seed)
+               if "analytic" in have else claims.Verdict("analytic is the worst method", seed, claims.MISSING, ""))
+    for name, study in (("noise", noise), ("gravity", gravity)):
+        text = f"MDRL is the most robust to {name}"
+        if study and "mdrl" in {r["method"] for r in study}:
+            rivals = sorted({r["method"] for r in study} - {"mdrl", "no-tension"})
+            out.append(claims.most_robust(study, "mdrl", rivals, name, text, seed))
+        else:
+            out.append(claims.Verdict(text, seed, claims.MISSING, f"no {name} study with mdrl"))
+    for method, level in (("fixed", 0.30), ("analytic", 0.10), ("drl", 0.43)):
+        out.append(claims.level(rows, shapes, method, level, f"{method} improves about {100 * level:.0f} % over "
+                                "no-tension", study2017))
+    return out
+
+
+def build(results: Path) -> str:
+    """The report's markdown for the folders found under ``results``."""
+    commit = git_commit()
+    lines = ["# Results: the report of this suite's study", "",
+             "Written by `python -m benchmark.report` from the results folders below (every number is read from "
+             "their result files or computed from them here); report written at commit "
+             f"`{commit}`. Each folder's `table.md` has the full per-contour tables; `config.json` every setting, "
+             "the seeds, the versions and the commit of each unit. How a number is made: `docs/metrics.md` "
+             "(improvement, confidence intervals), `docs/methods.md` (the methods and what they choose on "
+             "selection episodes).", ""]
+    table1 = noise = gravity = None
+    for name, title in TABLE1_FOLDERS:
+        folder = results / name
+        if not (folder / "results.csv").is_file():
+            continue
+        config, rows = read_config(folder), read_rows(folder / "results.csv")
+        shapes, methods = config.get("shapes", []), config.get("methods", [])
+        if name == "table1":
+            table1 = (rows, shapes, methods)
+        lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
+                  *aggregate_table(rows, shapes, methods), "",
+                  f"Per contour: [`{name}/table.md`]({name}/table.md). Improvement per contour with 95 % CIs, the "
+                  "last group the mean over contours:", "", f"![improvement]({name}/improvement.png)", ""]
+        if (folder / "learning_curves.png").is_file():
+            lines += ["Learning curves of the chosen policies (every trained candidate's curve: "
+                      f"[`{name}/learning_curves.csv`]({name}/learning_curves.csv)):", "",
+                      f"![learning curves]({name}/learning_curves.png)", ""]
+    for name, title in STUDY_FOLDERS:
+        folder = results / name
+        if not (folder / "results.csv").is_file():
+            continue
+        config, rows = read_config(folder), read_rows(folder / "results.csv")
+        if name.endswith("noise"):
+            noise = rows
+        elif name.endswith("gravity"):
+            gravity = rows
+        lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
+                  f"Table: [`{name}/table.md`]({name}/table.md).", "", f"![{name}]({name}/robustness.png)", ""]
+    if (results / "compare" / "compare.md").is_file():
+        config = read_config(results / "compare")
+        lines += ["## The two backends compared (`compare/`)", "", provenance(config), "",
+                  "Side by side, rank agreement and the static deformation check: "
+                  "[`compare/compare.md`](compare/compare.md).", ""]
+    lines += ["## Claims", "", "Each claim of the seed paper and of the 2017 study against this suite's numbers "
+              "(`spring` Table 1 and robustness studies). A comparison holds when the 95 % CI of the difference "
+              "lies on the claimed side of zero and does not hold when it lies on the other side; a claimed level "
+              f"holds when the CI of the mean meets the claim +/- {100 * claims.LEVEL_BAND:.0f} points. The 2017 "
+              "figures were measured on the 2017 contours, this suite's on its own 17.", "",
+              *_claim_rows(claims_for(table1, noise, gravity)), ""]
+    return "\n".join(lines)
+
+
+def write_report(results: Path) -> Path:
+    path = results / "README.md"
+    write_bytes_atomic(path, build(results).encode("utf-8"))
+    return path

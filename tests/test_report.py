@@ -1,0 +1,38 @@
+"""`python -m benchmark.report`: the study's report is written from the results folders alone."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from benchmark.report import main as report_main
+from benchmark.run import main as run_main
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    root = tmp_path_factory.mktemp("results")
+    assert run_main(["--backend", "spring", "--shapes", "11,12", "--methods", "no-tension,fixed,analytic",
+                     "--episodes", "3", "--candidates", "2", "--rows", "10", "--cols", "10", "--workers", "1",
+                     "--no-progress", "--out", str(root / "table1")]) == 0
+    return root
+
+
+def test_the_report_reads_every_figure_from_the_folders(results):
+    assert report_main(["--results", str(results)]) == 0
+    text = (results / "README.md").read_text()
+    config = json.loads((results / "table1" / "config.json").read_text())
+    assert config["command"] in text and config["git_commit"] in text  # the folder's command and commit
+    assert "![improvement](table1/improvement.png)" in text
+    assert "| fixed |" in text and "| analytic |" in text  # the aggregate rows
+    assert "## Claims" in text and "analytic is the worst method" in text
+    assert "**not measured** | drl or mdrl not in Table 1" in text  # no learned method in this folder
+
+
+def test_a_missing_results_folder_is_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        report_main(["--results", str(tmp_path / "nowhere")])
+    assert err.value.code == 2
+    message = capsys.readouterr().err.strip()
+    assert "nowhere" in message and "\n" not in message
