@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import zipfile
 
@@ -233,3 +234,7 @@ def test_study_cli_runs_drl_with_the_default_hyperparams(tmp_path):
     saved = json.loads(policy_config.read_text())
     assert saved["hyperparams"]["iterations"] == 20 and saved["command"].startswith("python ")  # this process
     assert "drl" in (tmp_path / "table.md").read_text()
+    with open(tmp_path / "learning_curves.csv") as handle:  # one row per TRPO iteration of the one candidate
+        curve = list(csv.DictReader(handle))
+    assert [int(r["iteration"]) for r in curve] == list(range(1, 21)) and {r["chosen"] for r in curve} == {"1"}
+    assert (tmp_path / "learning_curves.png").stat().st_size > 0
