@@ -4,9 +4,10 @@ A results folder may come from someone else, so a checkpoint is a ``.zip`` of
 ``drl_meta.json`` (plain JSON: what the policy was trained for) and ``policy.pth``
 (the policy's weights, read with ``torch.load(..., weights_only=True)``). The
 metadata is read and checked first (against the task, and on a resume against
-everything the candidate would be trained with); only then is a fresh TRPO model
-built from the task's environment and the stored settings
-(:func:`baselines.trpo.make_model`, as training builds it) and the weights loaded
+everything the candidate would be trained with); only then is a fresh model of its
+algorithm (TRPO, or the ``algorithm`` its metadata names) built from the task's environment and the
+stored settings (``make_model`` of :mod:`baselines.trpo` / :mod:`baselines.ppo`, as training builds it)
+and the weights loaded
 into it, strictly. Members are read with size caps. The sb3 zips of earlier runs
 (format ``baselines.drl/1``) load the same way: their pickled ``data`` and other
 members are never read. Checkpoints written before the ``baseline`` setting existed
@@ -31,14 +32,15 @@ from benchmark.envs import suite
 from benchmark.envs.suite.cutting import ACTIONS
 from benchmark.tasks.episode import CuttingTask
 
-from .trpo import check_hyperparams, env_factory, make_model
+from . import algorithms
+from .training import env_factory
 
 META_NAME = "drl_meta.json"  # checkpoint member: what the policy was trained for (JSON)
 WEIGHTS_NAME = "policy.pth"  # checkpoint member: the policy's state_dict (torch.save, tensors only)
 FORMAT = "baselines.drl/2"  # drl_meta.json + policy.pth
 FORMATS = ("baselines.drl/1", FORMAT)  # /1: the full sb3 zip of earlier runs; only its two members above are read
 META_KEYS = ("task", "contour_id", "pinch_point", "action", "hyperparams", "seed", "fiducial_ids", "backend")
-META_OPTIONAL = ("format", "train_s", "segment", "curve")  # segment: MDRL's locally trained candidates
+META_OPTIONAL = ("format", "train_s", "segment", "curve", "algorithm")  # segment: MDRL's locally trained candidates
 MAX_CURVE = 10_000  # learning-curve points stored with a checkpoint (one per TRPO iteration)
 UNCHECKED = ("format", "train_s", "curve")  # what training produced, not what it was asked to do
 MAX_FILE_BYTES = 256 * 2**20  # a checkpoint file (ours: about 30 KB with the 32 x 32 nets)
@@ -127,12 +129,16 @@ def _check_meta(meta) -> None:
     bad = [key for key, ok in checks.items() if not ok]
     if bad:
         raise ValueError(f"invalid {', '.join(bad)}")
-    check_hyperparams(meta["hyperparams"], "stored hyperparameters", "a complete set")
+    algorithm = meta.get("algorithm", algorithms.DEFAULT)
+    if algorithm not in algorithms.ALGORITHMS:
+        raise ValueError(f"invalid algorithm {algorithm!r}")
+    algorithms.get(algorithm).check_hyperparams(meta["hyperparams"], "stored hyperparameters", "a complete set")
 
 
 def _upgrade(meta):
     """Metadata of earlier checkpoints in today's terms: no ``baseline`` setting means a fitted critic (it was)."""
-    if isinstance(meta, dict) and isinstance(meta.get("hyperparams"), dict):
+    if isinstance(meta, dict) and isinstance(meta.get("hyperparams"), dict) and \
+            meta.get("algorithm", algorithms.DEFAULT) == "trpo":
         meta["hyperparams"].setdefault("baseline", "critic")
     return meta
 
@@ -215,9 +221,10 @@ def load_checkpoint(path: str | Path, task: CuttingTask, backend, expect: dict |
     try:
         env = DummyVecEnv([env_factory(task, backend, point, meta["action"], meta["seed"],
                                        meta["hyperparams"]["levels"])])
-        model = make_model(env, len(task.schedule()), meta["hyperparams"], meta["seed"])
+        algorithm = algorithms.get(meta.get("algorithm", algorithms.DEFAULT))
+        model = algorithm.make_model(env, len(task.schedule()), meta["hyperparams"], meta["seed"])
         model.policy.load_state_dict(state, strict=True)
-        if meta["hyperparams"]["baseline"] == "zero" and any(p.any() for p in model.policy.value_net.parameters()):
+        if meta["hyperparams"].get("baseline") == "zero" and any(p.any() for p in model.policy.value_net.parameters()):
             raise ValueError("a zero baseline with a non-zero value head")
     except Exception as err:  # noqa: BLE001
         raise _refuse(path, f"does not fit its settings ({_reason(err)})") from None

@@ -27,21 +27,21 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from sb3_contrib import TRPO
+from sb3_contrib import TRPO  # the type of the 2017 runs' models (a PPO row's model is sb3's PPO)
 
 from benchmark.core.atomic_io import json_bytes, write_bytes_atomic
-from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, selection_seeds
 from benchmark.core.errors import BenchmarkError, InvalidInput, unknown_choice
 from benchmark.core.provenance import command_line, package_version
+from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, selection_seeds
 from benchmark.envs import suite
 from benchmark.envs.gym_adapter import state_vector
 from benchmark.envs.suite.cutting import ACTIONS, action_to_move
 from benchmark.tasks.candidates import sample_candidates
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
+from . import algorithms
 from .base import ScriptedPolicy, evaluate, selection_rank
 from .checkpoints import check_task, checkpoint_bytes, load_checkpoint, read_meta
-from .trpo import HYPERPARAMS, load_hyperparams, train
 
 
 def candidate_seed(seed: int, contour_id: int, index: int, train_seed: int = 0) -> int:
@@ -50,10 +50,12 @@ def candidate_seed(seed: int, contour_id: int, index: int, train_seed: int = 0) 
 
 
 def train_candidate(task: CuttingTask, backend, meta: dict) -> tuple[TRPO, float, list[float]]:
-    """(the TRPO policy of one candidate, trained as its ``meta`` says, the seconds it took, its learning curve)."""
+    """(the policy of one candidate, trained as its ``meta`` says (TRPO unless ``meta["algorithm"]`` names
+    another), the seconds it took, its learning curve)."""
     began = time.perf_counter()
-    model, curve = train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"],
-                         meta["action"])
+    algorithm = algorithms.get(meta.get("algorithm", algorithms.DEFAULT))
+    model, curve = algorithm.train(task, backend, tuple(meta["pinch_point"]), meta["hyperparams"], meta["seed"],
+                                   meta["action"])
     return model, round(time.perf_counter() - began, 3), curve
 
 
@@ -74,7 +76,9 @@ class DRL(ScriptedPolicy):
             TRPO seeds (a study trains each contour with several), judged on the same selection episodes.
         selection_episodes: episodes (seeds disjoint from the test seeds, :mod:`benchmark.core.seeds`) on which
             each candidate is scored; the best mean score among the candidates with the fewest leaks is kept.
-        action: "discrete" (the 2017 action set) or "continuous" (planar move).
+        action: "discrete" (the 2017 action set), "continuous" (a planar move) or "continuous-3d".
+        algorithm: "trpo" (the 2017 runs) or "ppo" (the reference of the continuous rows,
+            :mod:`baselines.continuous`); its settings file is ``baselines/hyperparams/<algorithm>.yml``.
         hyperparams: YAML file of TRPO settings (default: baselines/hyperparams/trpo.yml).
         overrides: settings that override the file's (e.g. {"iterations": 2} for a smoke test).
         greedy: act with the most likely action (argmax / the Gaussian's mean) instead of sampling one;
@@ -86,7 +90,8 @@ class DRL(ScriptedPolicy):
 
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete",
                  hyperparams: str | Path | None = None, overrides: dict | None = None, greedy: bool = False,
-                 train_seed: int = 0, selection_episodes: int = DEFAULT_SELECTION_EPISODES):
+                 train_seed: int = 0, selection_episodes: int = DEFAULT_SELECTION_EPISODES,
+                 algorithm: str = algorithms.DEFAULT):
         super().__init__()
         if action not in ACTIONS:
             raise unknown_choice("action", action, ACTIONS)
@@ -105,7 +110,9 @@ class DRL(ScriptedPolicy):
         self.greedy = greedy
         self.hyperparams = hyperparams
         self.overrides = dict(overrides or {})
-        load_hyperparams("default", hyperparams, self.overrides)  # a bad file or setting fails before any training
+        self.algorithm = algorithm
+        self._algorithm = algorithms.get(algorithm)  # InvalidInput for an unknown one
+        self._algorithm.load_hyperparams("default", hyperparams, self.overrides, action)  # fails before training
         self.run_dir: Path | None = None
         self.model: TRPO | None = None
         self.meta: dict = {}
@@ -150,7 +157,8 @@ class DRL(ScriptedPolicy):
     def _plan(self, task: CuttingTask, backend_name: str) -> tuple[dict, list[dict]]:
         """(TRPO settings, the checkpoint metadata of every candidate): what ``prepare`` trains, in order."""
         name = suite.task_name_of(task.contour)
-        params = load_hyperparams(name, self.hyperparams, self.overrides)
+        params = self._algorithm.load_hyperparams(name, self.hyperparams, self.overrides, self.action)
+        extra = {} if self.algorithm == algorithms.DEFAULT else {"algorithm": self.algorithm}
         rng = np.random.default_rng([self.seed, task.contour.id, self.train_seed])
         points = sample_candidates(task.config, task.trajectory.dense, self.n_candidates, rng)
         if not len(points):
@@ -159,7 +167,7 @@ class DRL(ScriptedPolicy):
         return params, [{"task": name, "contour_id": task.contour.id, "pinch_point": [float(x), float(y)],
                          "action": self.action, "hyperparams": params,
                          "seed": candidate_seed(self.seed, task.contour.id, index, self.train_seed),
-                         "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
+                         "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name, **extra}
                         for index, (x, y) in enumerate(points)]
 
     def candidate_jobs(self, task: CuttingTask, backend_name: str) -> list[dict]:
@@ -193,8 +201,8 @@ class DRL(ScriptedPolicy):
             "method": self.name, "command": command_line(),
             "args": {"n_candidates": self.n_candidates, "seed": self.seed, "train_seed": self.train_seed,
                      "selection_seeds": selection_seeds(self.seed, self.selection_episodes),
-                     "action": self.action, "greedy": self.greedy,
-                     "hyperparams": str(self.hyperparams or HYPERPARAMS), "overrides": self.overrides},
+                     "action": self.action, "greedy": self.greedy, "algorithm": self.algorithm,
+                     "hyperparams": str(self.hyperparams or self._algorithm.HYPERPARAMS), "overrides": self.overrides},
             "hyperparams": params, "candidates": self.candidates, "best": best,
             "versions": {"torch": torch.__version__, "sb3_contrib": package_version("sb3_contrib"),
                          "stable_baselines3": package_version("stable_baselines3")},
@@ -273,7 +281,8 @@ class DRL(ScriptedPolicy):
         if (task is None) != (backend is None):
             raise InvalidInput("DRL.load needs both task and backend, or neither (then call prepare(task, backend))")
         meta = read_meta(path)
-        policy = cls(seed=meta["seed"], action=meta["action"], greedy=greedy)
+        policy = cls(seed=meta["seed"], action=meta["action"], greedy=greedy,
+                     algorithm=meta.get("algorithm", algorithms.DEFAULT))
         policy.checkpoint, policy.meta, policy._loaded = Path(path), meta, True
         policy.point = tuple(float(v) for v in meta["pinch_point"])
         if task is not None:

@@ -50,9 +50,8 @@ from benchmark.physics.base import clip_mask, rest_grid
 from benchmark.tasks.candidates import band_width
 from benchmark.tasks.episode import CuttingTask, Episode, Observation
 
-from . import drl
+from . import algorithms, drl
 from .base import ScriptedPolicy, evaluate, selection_rank
-from .trpo import load_hyperparams
 
 
 def segment_candidates(task: CuttingTask, segment_index: int, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -119,7 +118,7 @@ class MDRL(ScriptedPolicy):
     def __init__(self, n_candidates: int = 30, seed: int = 0, action: str = "discrete", hyperparams=None,
                  overrides: dict | None = None, max_combinations: int = 600, few_candidates: int = 10,
                  greedy: bool = False, train_seed: int = 0, selection_episodes: int = DEFAULT_SELECTION_EPISODES,
-                 shortlist: int = 10):
+                 shortlist: int = 10, algorithm: str = algorithms.DEFAULT):
         super().__init__()
         for name, value, low in (("train_seed", train_seed, 0), ("selection_episodes", selection_episodes, 1),
                                  ("shortlist", shortlist, 1)):
@@ -132,6 +131,8 @@ class MDRL(ScriptedPolicy):
         self.seed, self.action, self.greedy = seed, action, greedy
         self.hyperparams, self.overrides = hyperparams, dict(overrides or {})
         self.max_combinations = max_combinations
+        self.algorithm = algorithm
+        algorithms.get(algorithm).load_hyperparams("default", hyperparams, self.overrides, action)  # fails early
         self.run_dir: Path | None = None
         self.plan: _Plan | None = None
         self.record: dict = {}
@@ -153,9 +154,11 @@ class MDRL(ScriptedPolicy):
         name = suite.task_name_of(task.contour)
         return {"task": name, "contour_id": task.contour.id, "segment": int(segment_index),
                 "pinch_point": [float(point[0]), float(point[1])], "action": self.action,
-                "hyperparams": load_hyperparams(name, self.hyperparams, self.overrides),
+                "hyperparams": algorithms.get(self.algorithm).load_hyperparams(name, self.hyperparams,
+                                                                               self.overrides, self.action),
                 "seed": drl.candidate_seed(self.seed, task.contour.id, 1000 + k, self.train_seed),
-                "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name}
+                "fiducial_ids": task.fiducial_ids.tolist(), "backend": backend_name,
+                **({} if self.algorithm == algorithms.DEFAULT else {"algorithm": self.algorithm})}
 
     def candidate_jobs(self, task: CuttingTask, backend_name: str) -> list[dict]:
         """Step 3's local trainings as independent jobs (as :meth:`baselines.drl.DRL.candidate_jobs`)."""
@@ -191,7 +194,7 @@ class MDRL(ScriptedPolicy):
                               "args": {"n_candidates": self.n_candidates, "few_candidates": self.few_candidates,
                                        "seed": self.seed, "train_seed": self.train_seed,
                                        "selection_episodes": self.selection_episodes, "shortlist": self.shortlist,
-                                       "action": self.action, "greedy": self.greedy,
+                                       "action": self.action, "greedy": self.greedy, "algorithm": self.algorithm,
                                        "overrides": self.overrides,
                                        "max_combinations": self.max_combinations}}
             if self.outbox is None:
@@ -205,7 +208,8 @@ class MDRL(ScriptedPolicy):
         policies = []
         for k, point in enumerate(points):
             policy = drl.DRL(n_candidates=1, seed=self.seed, action=self.action, hyperparams=self.hyperparams,
-                             overrides=self.overrides, greedy=self.greedy, train_seed=self.train_seed)
+                             overrides=self.overrides, greedy=self.greedy, train_seed=self.train_seed,
+                             algorithm=self.algorithm)
             meta = self._local_meta(task, backend.name, segment_index, k, point)
             policy.outbox = self.outbox
             policy.run_dir = None if self.run_dir is None else Path(self.run_dir) / f"segment{segment_index}"

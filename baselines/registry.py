@@ -14,6 +14,10 @@ METHODS = {
     "analytic-search": ("baselines.analytic", "AnalyticSearch"),
     "drl": ("baselines.drl", "DRL"),
     "mdrl": ("baselines.mdrl", "MDRL"),
+    "drl-continuous": ("baselines.continuous", "DRLContinuous"),
+    "mdrl-continuous": ("baselines.continuous", "MDRLContinuous"),
+    "drl-continuous-ppo": ("baselines.continuous", "DRLContinuousPPO"),
+    "mdrl-continuous-ppo": ("baselines.continuous", "MDRLContinuousPPO"),
 }
 
 
@@ -23,10 +27,23 @@ METHOD_SOURCES = {
     "fixed": ("fixed.py",),
     "analytic": ("analytic.py", "fixed.py"),
     "analytic-search": ("analytic.py", "fixed.py"),
-    "drl": ("drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
-    "mdrl": ("mdrl.py", "drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl": ("drl.py", "trpo.py", "training.py", "algorithms.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "mdrl": ("mdrl.py", "drl.py", "trpo.py", "training.py", "algorithms.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl-continuous": ("continuous.py", "drl.py", "mdrl.py", "trpo.py", "training.py", "algorithms.py",
+                       "checkpoints.py", "hyperparams/trpo.yml"),
+    "mdrl-continuous": ("continuous.py", "mdrl.py", "drl.py", "trpo.py", "training.py", "algorithms.py",
+                        "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl-continuous-ppo": ("continuous.py", "drl.py", "mdrl.py", "ppo.py", "training.py", "algorithms.py",
+                           "checkpoints.py", "hyperparams/ppo.yml"),
+    "mdrl-continuous-ppo": ("continuous.py", "mdrl.py", "drl.py", "ppo.py", "training.py", "algorithms.py",
+                            "checkpoints.py", "hyperparams/ppo.yml"),
 }
-LEARNED_METHODS = ("drl", "mdrl")  # trained on the suite's MDP (their policies set ``learned = True``)
+# trained on the suite's MDP (their policies set ``learned = True``)
+LEARNED_METHODS = ("drl", "mdrl", "drl-continuous", "mdrl-continuous", "drl-continuous-ppo",
+                   "mdrl-continuous-ppo")
+# the algorithm each learned method trains with (``--hyperparams`` replaces the TRPO settings file only)
+METHOD_ALGORITHMS = {"drl": "trpo", "mdrl": "trpo", "drl-continuous": "trpo", "mdrl-continuous": "trpo",
+                     "drl-continuous-ppo": "ppo", "mdrl-continuous-ppo": "ppo"}
 LEARNED_PACKAGES = ("torch", "stable_baselines3", "sb3_contrib")
 
 

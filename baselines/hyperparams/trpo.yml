@@ -33,3 +33,9 @@ default:
 # Per-task entries override keys of `default`, e.g.
 # cut_17_meander:
 #   iterations: 30
+
+# The continuous-action variants (drl-continuous, mdrl-continuous): a diagonal Gaussian policy over the
+# move; its initial std is 0.5 unit per step (sb3's default log std 0, std 1, saturates the unit box).
+# Every other setting is the 2017 run's above: the same budget, network, step size and zero baseline.
+continuous:
+  log_std_init: -0.7

@@ -15,7 +15,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from baselines.registry import LEARNED_METHODS, METHODS, parse_methods
+from baselines.registry import LEARNED_METHODS, METHOD_ALGORITHMS, METHODS, parse_methods
 from benchmark.core.config import CLIP_RULES, SheetConfig
 from benchmark.core.contour_files import load_contours
 from benchmark.core.contours import BUILTIN_CONTOURS, Contour, parse_shapes
@@ -69,7 +69,7 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--ray-address", default=None, metavar="ADDR",
                         help="--executor ray: join the cluster at ADDR (default $RAY_ADDRESS, else a local Ray)")
     parser.add_argument("--hyperparams", default=None, metavar="FILE",
-                        help="TRPO settings of drl/mdrl (YAML keyed by task, default baselines/hyperparams/trpo.yml)")
+                        help="TRPO settings of the TRPO methods (YAML keyed by task, default baselines/hyperparams/trpo.yml)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the output folder's result files even when other settings made them")
@@ -94,7 +94,7 @@ class StudyArgs:
         if method == "analytic":
             return {"pinch": list(self.analytic_pinch)}
         kwargs = {"n_candidates": candidates, "selection_episodes": self.selection_episodes}
-        if method in LEARNED_METHODS and self.hyperparams:
+        if METHOD_ALGORITHMS.get(method) == "trpo" and self.hyperparams:
             kwargs["hyperparams"] = self.hyperparams
         return kwargs
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from baselines.registry import LEARNED_METHODS
 from benchmark.core.atomic_io import figure_bytes
 from benchmark.core.config import SheetConfig
 from benchmark.core.metrics import LEAK_SCORE
@@ -156,7 +157,7 @@ def table_markdown(summary: list[dict], rows: list[dict], methods: list[str], ti
 def protocol_line(episodes: int, seed: int, selection_episodes: int, train_seeds: int, methods: list[str]) -> str:
     """How the numbers were made: test and selection seeds, training seeds, what an interval is."""
     tests, chosen = test_seeds(seed, episodes), selection_seeds(seed, selection_episodes)
-    learned = [m for m in methods if m in ("drl", "mdrl")]
+    learned = [m for m in methods if m in LEARNED_METHODS]
     return (f"Protocol: {episodes} test episodes per unit (seeds {tests[0]}..{tests[-1]}); every choice (pinch point, "
             f"checkpoint, combination) made on {selection_episodes} selection episodes (seeds "
             f"{chosen[0]}..{chosen[-1]}, disjoint from the test seeds)"

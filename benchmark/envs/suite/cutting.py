@@ -8,8 +8,9 @@ Observation (an ordered dict of exact, bounded specs):
 * ``pinch_displacement``: (3,) accepted pinch move since the pinch, sim units.
 
 Action: ``"discrete"`` (the 2017 set: none, +x, -x, +y, -y, +z, -z, one unit
-each) or ``"continuous"`` (a planar move (dx, dy) in [-1, 1]^2, its length
-clipped to one unit). Reward: 0 at every step but the last, then the
+each), ``"continuous"`` (a planar move (dx, dy) in [-1, 1]^2, its length
+clipped to one unit) or ``"continuous-3d"`` (a move (dx, dy, dz) in [-1, 1]^3, its length clipped
+to one unit): the tensioning direction is then arbitrary, in the plane or in space. Reward: 0 at every step but the last, then the
 episode's score (the 2017 grid score, 0 perfect, negative worse). The episode
 ends when the trajectory is cut (discount 0).
 """
@@ -27,7 +28,8 @@ from benchmark.tasks.episode import CuttingTask
 
 from .physics import Physics
 
-ACTIONS = ("discrete", "continuous")
+ACTIONS = ("discrete", "continuous", "continuous-3d")
+CONTINUOUS_DIMS = {"continuous": 2, "continuous-3d": 3}
 DISCRETE_MOVES = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
                           dtype=np.float64)
 DISCRETE_NAMES = ("none", "+x", "-x", "+y", "-y", "+z", "-z")
@@ -49,7 +51,7 @@ class CuttingSuiteTask(control.Task):
     Args:
         task: the :class:`benchmark.tasks.episode.CuttingTask` (trajectory, order, fiducials).
         pinch_point: (x, y) sim units where the arm pinches at the start, or None (no tension).
-        action: "discrete" or "continuous".
+        action: "discrete", "continuous" (planar) or "continuous-3d".
         random: int seed (or a ``np.random.RandomState``) of the per-episode backend seeds.
         levels: when given, the episode seeds are drawn (with ``random``) from this list of seeds, e.g. a
             learner's training levels (:func:`benchmark.core.seeds.training_levels`); else from [0, 2**31 - 1).
@@ -87,8 +89,9 @@ class CuttingSuiteTask(control.Task):
         if action == "discrete":
             self._action_spec = specs.DiscreteArray(len(DISCRETE_MOVES), dtype=np.int64, name="move")
         else:
-            self._action_spec = specs.BoundedArray((2,), np.float64, np.full(2, -MAX_STEP), np.full(2, MAX_STEP),
-                                                     name="move")
+            dims = CONTINUOUS_DIMS[action]
+            self._action_spec = specs.BoundedArray((dims,), np.float64, np.full(dims, -MAX_STEP),
+                                                     np.full(dims, MAX_STEP), name="move")
 
     @property
     def random(self) -> np.random.RandomState:
@@ -166,15 +169,19 @@ def action_to_move(action, kind: str = "discrete") -> np.ndarray:
     """Map an action of the ``kind`` variant to a pinch move (3,) sim units; InvalidInput when malformed."""
     if kind == "discrete":
         return DISCRETE_MOVES[_discrete_index(action, len(DISCRETE_MOVES))].copy()
+    if kind not in CONTINUOUS_DIMS:
+        raise unknown_choice("action", kind, ACTIONS)
+    dims = CONTINUOUS_DIMS[kind]
     a = np.asarray(action, dtype=np.float64).reshape(-1)
-    if a.shape != (2,) or not np.all(np.isfinite(a)):
-        raise InvalidInput(f"invalid action {np.asarray(action).tolist()!r}; valid: 2 finite numbers "
-                           f"(dx, dy) in [{-MAX_STEP:g}, {MAX_STEP:g}]")
-    a = np.clip(a, -MAX_STEP, MAX_STEP)
-    norm = float(np.hypot(a[0], a[1]))
+    if a.shape != (dims,) or not np.all(np.isfinite(a)):
+        names = "(dx, dy)" if dims == 2 else "(dx, dy, dz)"
+        raise InvalidInput(f"invalid action {np.asarray(action).tolist()!r}; valid: {dims} finite numbers "
+                           f"{names} in [{-MAX_STEP:g}, {MAX_STEP:g}]")
+    a = np.clip(a, -MAX_STEP, MAX_STEP)  # each component into the box, then the length to one unit
+    norm = float(np.linalg.norm(a))
     if norm > MAX_STEP:
         a = a * (MAX_STEP / norm)
-    return np.array([a[0], a[1], 0.0])
+    return np.array([a[0], a[1], a[2] if dims == 3 else 0.0])
 
 
 def _check_point(point) -> tuple[float, float]:
