@@ -111,3 +111,14 @@ def test_a_ppo_policy_round_trips_through_the_safe_loader(task_backend, tmp_path
         np.testing.assert_array_equal(loaded.act(obs), policy.act(obs))
     for a, b in zip(loaded.model.policy.state_dict().values(), policy.model.policy.state_dict().values()):
         assert torch.equal(a, b)
+
+
+def test_the_command_line_knows_the_continuous_rows():
+    from baselines import continuous
+    from baselines.registry import LEARNED_METHODS, METHOD_ALGORITHMS
+    from benchmark.experiments import cli
+
+    assert cli.CONTINUOUS_ACTION == continuous.ACTION
+    assert set(cli.CONTINUOUS_METHODS) == {m for m in LEARNED_METHODS if "continuous" in m}
+    assert {m: METHOD_ALGORITHMS[m] for m in cli.CONTINUOUS_METHODS} == {
+        "drl-continuous": "trpo", "mdrl-continuous": "trpo", "drl-continuous-ppo": "ppo", "mdrl-continuous-ppo": "ppo"}

@@ -4,8 +4,8 @@ The observation is the seed paper's RL state scaled to O(1), exactly
 :meth:`benchmark.tasks.episode.Observation.vector` (see :func:`state_vector`), so a
 policy trained here acts unchanged on the study's episodes: (40,) float32 =
 [t / T, 12 x 3 fiducial displacements / 20, pinch displacement / 50]. The
-action space is ``Discrete(7)`` (none, +x, -x, +y, -y, +z, -z) or
-``Box(-1, 1, (2,))`` (a planar move, clipped to one unit). Reward and
+action space is ``Discrete(7)`` (none, +x, -x, +y, -y, +z, -z), ``Box(-1, 1, (2,))`` (a planar
+move, clipped to one unit) or ``Box(-1, 1, (3,))`` (``continuous-3d``). Reward and
 termination are the suite task's: 0 until the cut ends, then the score.
 
 Example::

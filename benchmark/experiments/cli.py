@@ -19,10 +19,13 @@ from baselines.registry import LEARNED_METHODS, METHOD_ALGORITHMS, METHODS, pars
 from benchmark.core.config import CLIP_RULES, SheetConfig
 from benchmark.core.contour_files import load_contours
 from benchmark.core.contours import BUILTIN_CONTOURS, Contour, parse_shapes
-from benchmark.core.errors import BenchmarkError, InvalidInput
+from benchmark.core.errors import BenchmarkError, InvalidInput, unknown_choice
 from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, DEFAULT_TRAIN_SEEDS, MAX_EPISODES, MAX_SELECTION_EPISODES
 
 MAX_TRAIN_SEEDS = 100
+CONTINUOUS_ACTION = "continuous"  # baselines.continuous.ACTION: the rows' default
+CONTINUOUS_ACTIONS = ("continuous", "continuous-3d")
+CONTINUOUS_METHODS = ("drl-continuous", "mdrl-continuous", "drl-continuous-ppo", "mdrl-continuous-ppo")
 from benchmark.media.observers import MediaOptions
 from benchmark.media.render import CAMERAS, check_size
 from benchmark.media.video_writer import DEFAULT_FPS, DEFAULT_SIZE
@@ -58,6 +61,8 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--selection-episodes", type=int, default=DEFAULT_SELECTION_EPISODES,
                         help="episodes each candidate is judged on, seeds disjoint from the test seeds "
                              f"(default {DEFAULT_SELECTION_EPISODES})")
+    parser.add_argument("--continuous-action", default=CONTINUOUS_ACTION,
+                        help="action of the continuous rows: continuous (planar, default) or continuous-3d")
     parser.add_argument("--train-seeds", type=int, default=DEFAULT_TRAIN_SEEDS,
                         help=f"training seeds of each learned method per contour (default {DEFAULT_TRAIN_SEEDS})")
     parser.add_argument("--analytic-pinch", default="300,300", metavar="X,Y",
@@ -86,6 +91,7 @@ class StudyArgs:
     hyperparams: str | None = None  # drl/mdrl TRPO settings file (None: the default file)
     selection_episodes: int = DEFAULT_SELECTION_EPISODES
     train_seeds: int = DEFAULT_TRAIN_SEEDS
+    continuous_action: str = CONTINUOUS_ACTION
 
     def method_kwargs(self, method: str, candidates: int) -> dict:
         """The keyword arguments of a method's policy in a study unit (the run and training seeds aside)."""
@@ -96,6 +102,8 @@ class StudyArgs:
         kwargs = {"n_candidates": candidates, "selection_episodes": self.selection_episodes}
         if METHOD_ALGORITHMS.get(method) == "trpo" and self.hyperparams:
             kwargs["hyperparams"] = self.hyperparams
+        if method in CONTINUOUS_METHODS and self.continuous_action != CONTINUOUS_ACTION:
+            kwargs["action"] = self.continuous_action  # the default is left out: unit keys stay as they were
         return kwargs
 
     def runs(self, method: str) -> range:
@@ -146,6 +154,9 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
         check_at_least(name, value, 1)
     check_at_most("--selection-episodes", selection, MAX_SELECTION_EPISODES)
     check_at_most("--train-seeds", train_seeds, MAX_TRAIN_SEEDS)
+    continuous_action = getattr(args, "continuous_action", CONTINUOUS_ACTION)
+    if continuous_action not in CONTINUOUS_ACTIONS:
+        raise unknown_choice("--continuous-action", continuous_action, CONTINUOUS_ACTIONS)
     if getattr(args, "executor", "local") not in EXECUTORS:
         raise InvalidInput(f"invalid --executor {args.executor!r}; valid choices: {', '.join(EXECUTORS)}")
     hyperparams = getattr(args, "hyperparams", None)
@@ -155,7 +166,8 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
         load_hyperparams("default", hyperparams)  # InvalidInput: unreadable, no default entry, bad setting
         hyperparams = str(Path(hyperparams).resolve())
     return StudyArgs(methods, contours, shapes, parse_point(getattr(args, "analytic_pinch", "300,300"),
-                                                            "--analytic-pinch"), hyperparams, selection, train_seeds)
+                                                            "--analytic-pinch"), hyperparams, selection, train_seeds,
+                     continuous_action)
 
 
 @contextlib.contextmanager

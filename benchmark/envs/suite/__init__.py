@@ -138,7 +138,7 @@ def load(task_name: str, backend: str = "spring", task_kwargs: dict | None = Non
         task_name: one of :data:`ALL_TASKS`.
         backend: "spring" or "mujoco".
         task_kwargs: ``random`` (int seed: fiducials, default pinch point, episode seeds; default 0),
-            ``action`` ("discrete" | "continuous"), ``pinch_point`` ((x, y), None or "default"),
+            ``action`` ("discrete" | "continuous" | "continuous-3d"), ``pinch_point`` ((x, y), None or "default"),
             ``sheet`` (SheetConfig), ``task_config`` (TaskConfig), ``track_cut_path`` (bool),
             ``media`` (:class:`benchmark.media.observers.MediaOptions`: record and/or film every episode).
         environment_kwargs: passed to ``dm_control.rl.control.Environment`` (e.g. ``flat_observation``).
