@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 from pathlib import Path
 
 from benchmark.core.errors import InvalidInput, unknown_choice
@@ -48,11 +49,22 @@ LEARNED_PACKAGES = ("torch", "stable_baselines3", "sb3_contrib")
 
 
 def method_sources(name: str) -> list[Path]:
-    """The files of the ``baselines`` package that the method ``name`` runs."""
+    """The files of the ``baselines`` package that the method ``name`` runs (its registry entry aside)."""
     if name not in METHODS:
         raise unknown_choice("method", name, METHODS)
     here = Path(__file__).resolve().parent
-    return [here / f for f in ("base.py", "registry.py", *METHOD_SOURCES[name])]
+    return [here / f for f in ("base.py", *METHOD_SOURCES[name])]
+
+
+def method_entry(name: str) -> str:
+    """What the registry says of method ``name``, as text: its class, files, whether it learns, its algorithm.
+
+    A unit's key hashes this rather than the whole of this file, so that adding a method recomputes no
+    other method's units.
+    """
+    if name not in METHODS:
+        raise unknown_choice("method", name, METHODS)
+    return json.dumps([METHODS[name], METHOD_SOURCES[name], name in LEARNED_METHODS, METHOD_ALGORITHMS.get(name)])
 
 
 def parse_methods(spec: str) -> list[str]:

@@ -49,3 +49,39 @@ def test_a_changed_baseline_recomputes_its_units_and_no_others(tmp_path):
     [(name, _)] = new
     config = json.loads((out / "config.json").read_text())
     assert [u["key"] for u in config["units"] if u["method"] == "fixed"] == [name.rsplit("-", 1)[1][:-len(".json")]]
+
+
+def _fingerprints(tree: Path) -> dict[str, str]:
+    """(method, backend) -> code fingerprint, computed by the code of ``tree`` in a fresh process."""
+    script = ("import json; from benchmark.experiments.runner import code_fingerprint as f; "
+              "print(json.dumps({f'{m}/{b}': f(m, b) for m in ('no-tension', 'fixed', 'drl') "
+              "for b in ('spring', 'mujoco')}))")
+    out = subprocess.run([sys.executable, "-c", script], cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)},
+                         capture_output=True, text=True, timeout=120, check=True)
+    return json.loads(out.stdout)
+
+
+def _copy(tmp_path: Path, name: str) -> Path:
+    tree = tmp_path / name
+    for part in ("benchmark", "baselines", "models"):
+        shutil.copytree(ROOT / part, tree / part, ignore=shutil.ignore_patterns("__pycache__"))
+    return tree
+
+
+def test_the_fingerprint_follows_the_code_not_where_it_lies(tmp_path):
+    assert _fingerprints(_copy(tmp_path, "a")) == _fingerprints(_copy(tmp_path, "elsewhere/b"))
+
+
+def test_a_backend_or_a_new_method_recomputes_only_what_depends_on_it(tmp_path):
+    before = _fingerprints(_copy(tmp_path, "before"))
+    tree = _copy(tmp_path, "mujoco-changed")
+    model = tree / "benchmark" / "physics" / "mujoco_backend.py"
+    model.write_text(model.read_text() + "\n# a changed line\n")
+    after = _fingerprints(tree)
+    assert {k for k in before if before[k] != after[k]} == {"no-tension/mujoco", "fixed/mujoco", "drl/mujoco"}
+    tree = _copy(tmp_path, "method-added")
+    registry = tree / "baselines" / "registry.py"
+    registry.write_text(registry.read_text().replace(
+        '"mdrl": ("baselines.mdrl", "MDRL"),', '"mdrl": ("baselines.mdrl", "MDRL"),\n    "extra": ("baselines.mdrl", "MDRL"),'))
+    assert '"extra"' in registry.read_text()
+    assert _fingerprints(tree) == before  # another method's entry: no unit of these methods changes

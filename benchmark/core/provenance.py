@@ -59,11 +59,17 @@ def command_line(prog: str | None = None, argv: list[str] | None = None) -> str:
     return shlex.join(["python", *args])
 
 
-def source_fingerprint(paths) -> str:
-    """sha256 (16 hex digits) of the named files' contents, in a sorted order; a missing file counts as absent."""
+def source_fingerprint(paths, relative_to: str | Path | None = None) -> str:
+    """sha256 (16 hex digits) of the named files' contents, in a sorted order; a missing file counts as absent.
+
+    With ``relative_to``, each file is named by its path relative to that folder (a checkout's location
+    does not change the fingerprint); else by its path as given.
+    """
     digest = hashlib.sha256()
-    for path in sorted(Path(p) for p in paths):
-        digest.update(path.as_posix().encode() + b"\0")
+    base = None if relative_to is None else Path(relative_to).resolve()
+    for path in sorted(Path(p).resolve() if base else Path(p) for p in paths):
+        name = path.relative_to(base).as_posix() if base and path.is_relative_to(base) else path.as_posix()
+        digest.update(name.encode() + b"\0")
         digest.update(path.read_bytes() if path.is_file() else b"<absent>")
         digest.update(b"\0")
     return digest.hexdigest()[:16]

@@ -17,7 +17,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from baselines.registry import LEARNED_METHODS, LEARNED_PACKAGES, make_policy, method_sources
+from baselines.registry import LEARNED_METHODS, LEARNED_PACKAGES, make_policy, method_entry, method_sources
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
 from benchmark.core.errors import BenchmarkError, SimulationUnstable
@@ -30,26 +30,41 @@ from benchmark.tasks.segment_order import ordered_task
 
 from .executor import Executor, LocalExecutor, Progress
 
-# The code every unit's numbers depend on, beside its method's own files (baselines.registry.method_sources).
-SHARED_CODE = ("core", "physics", "tasks", "envs", "experiments/runner.py", "experiments/phases.py")
+# The code every unit's numbers depend on, beside its backend's files and its method's own files
+# (baselines.registry.method_sources and method_entry), relative to the package root.
+SHARED_CODE = ("core", "tasks", "envs", "physics/__init__.py", "physics/base.py", "experiments/runner.py",
+               "experiments/phases.py")
+SPRING_CODE = ("physics/spring.py", "physics/spring_kernel.py")
+# a mujoco unit also cuts the segment order searched on the spring reference, so it depends on both
+BACKEND_CODE = {"spring": SPRING_CODE,
+                "mujoco": SPRING_CODE + ("physics/mujoco_backend.py", "physics/mujoco_calibration.py",
+                                         "physics/mujoco_layout.py", "physics/mujoco_model.py", "../models/gauze")}
 NUMERIC_PACKAGES = ("numpy", "numba", "scipy", "shapely", "mujoco")
 
 
-@functools.lru_cache(maxsize=None)
-def code_fingerprint(method: str) -> str:
-    """Fingerprint of the sources (and numerical package versions) that compute a unit of ``method``.
+def _files(root: Path, parts) -> list[Path]:
+    return [p for part in parts for p in (sorted(q for q in (root / part).rglob("*") if q.is_file() and
+                                                 q.suffix in (".py", ".json", ".xml")) if (root / part).is_dir()
+                                          else [root / part])]
 
-    The benchmark's shared layers, the MuJoCo calibration, the method's own baseline files; the
-    versions of numpy, numba, scipy, shapely, mujoco, and for a learned method torch and sb3.
-    Read once per process: the code does not change while a study runs.
+
+@functools.cache
+def code_fingerprint(method: str, backend: str) -> str:
+    """Fingerprint of the sources (and numerical package versions) that compute a unit of ``method`` on ``backend``.
+
+    The benchmark's shared layers, the backend's own files (for mujoco: its model folder, calibration
+    included), the method's baseline files and registry entry; the versions of numpy, numba, scipy,
+    shapely, mujoco, and for a learned method torch and sb3. Paths are hashed relative to the checkout,
+    so a moved or fresh clone keys the same code the same way. Read once per process: the code does not
+    change while a study runs.
     """
     root = Path(__file__).resolve().parents[1]
-    files = [p for part in SHARED_CODE for p in ((root / part).rglob("*.py") if (root / part).is_dir()
-                                                  else [root / part])]
-    files += [root.parent / "models" / "gauze" / "calibration.json", *method_sources(method)]
+    files = _files(root, SHARED_CODE + BACKEND_CODE.get(backend, ("physics", "../models/gauze")))
+    files += method_sources(method)
     packages = NUMERIC_PACKAGES + (LEARNED_PACKAGES if method in LEARNED_METHODS else ())
-    return source_fingerprint(files) + "-" + hashlib.sha256(
-        json.dumps({p: package_version(p) for p in packages}, sort_keys=True).encode()).hexdigest()[:8]
+    return source_fingerprint(files, relative_to=root.parent) + "-" + hashlib.sha256(json.dumps(
+        {"packages": {p: package_version(p) for p in packages}, "entry": method_entry(method)},
+        sort_keys=True).encode()).hexdigest()[:8]
 
 
 @dataclass(frozen=True)
@@ -85,11 +100,12 @@ class UnitSpec:
 
     def key(self) -> str:
         """Hash of the settings and of the code that computes the unit: other code never reuses a unit."""
-        return self._hash(settings=self.settings_key(), code=code_fingerprint(self.method))
+        return self._hash(settings=self.settings_key(), code=code_fingerprint(self.method, self.backend))
 
     def train_key(self) -> str:
         """Hash of what the prepared policy depends on (code included): units tested on other sheets share it."""
-        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet), code=code_fingerprint(self.method))
+        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet),
+                          code=code_fingerprint(self.method, self.backend))
 
     def policy_dir(self) -> Path:
         """Where a learned method's checkpoints and config live (under ``run_dir``)."""
