@@ -111,7 +111,6 @@ class DRL(ScriptedPolicy):
         self.hyperparams = hyperparams
         self.overrides = dict(overrides or {})
         self.algorithm = algorithm
-        self._algorithm = algorithms.get(algorithm)  # InvalidInput for an unknown one
         self._algorithm.load_hyperparams("default", hyperparams, self.overrides, action)  # fails before training
         self.run_dir: Path | None = None
         self.model: TRPO | None = None
@@ -121,6 +120,11 @@ class DRL(ScriptedPolicy):
         self._loaded = False
         self._sampler: torch.Generator | None = None  # this episode's action sampler (start_episode)
         self.outbox: dict[str, bytes] | None = None  # set: files go here (path -> bytes) for the driver to write
+
+    @property
+    def _algorithm(self):
+        """The module of this policy's learning algorithm (:mod:`baselines.algorithms`; InvalidInput if unknown)."""
+        return algorithms.get(self.algorithm)
 
     def _put(self, path: Path, data: bytes) -> None:
         """Write ``data`` to ``path``, or hand it to the driver through ``outbox`` (a worker writes nothing)."""
