@@ -22,6 +22,7 @@ from scipy import stats
 from benchmark.core.atomic_io import check_writable_dir, csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
 from benchmark.core.provenance import git_commit, versions
+from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.physics import make_backend
 from benchmark.tasks.episode import TaskConfig
 
@@ -183,6 +184,8 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
         out / "config.json": json_bytes({
             "command": command, "args": args, "sheet": dataclasses.asdict(sheet), "shapes": study.shapes,
             "methods": study.methods, "units": records, "deformation": deformation, "versions": versions(),
+            "seeds": {"test": test_seeds(seed, episodes), "selection": selection_seeds(seed, study.selection_episodes),
+                      "train": list(range(study.train_seeds))},
             "git_commit": commit, "wall_s_this_invocation": round(time.perf_counter() - began, 2)}),
     })
     return text

@@ -70,10 +70,14 @@ def provenance(config: dict) -> str:
     commits = sorted({u.get("git_commit") for u in units if u.get("git_commit")})
     wall = config.get("wall_s_this_invocation")
     wall_text = f"{float(wall) / 60:.1f} min" if wall is not None else "not recorded"
+    stale = "" if "seeds" in config else (
+        " **Made before the evaluation protocol** (no test, selection or training seeds recorded: its episodes "
+        "predate the seeded run-to-run variation and its choices were made on its test episodes); rerun its "
+        "command to regenerate it.")
     return (f"Command: `{config.get('command', '?')}`. Wall time of that command: {wall_text} "
             f"(workers: {config.get('args', {}).get('workers', '?')}); compute summed over its {len(units)} units: "
             f"{compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
-            f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.")
+            f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{stale}")
 
 
 def aggregate_table(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str]:
