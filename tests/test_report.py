@@ -28,6 +28,7 @@ def test_the_report_reads_every_figure_from_the_folders(results):
     assert "| fixed |" in text and "| analytic |" in text  # the aggregate rows
     assert "## Claims" in text and "analytic is the worst method" in text
     assert "**not measured** | drl or mdrl not in Table 1" in text  # no learned method in this folder
+    assert "Made before the evaluation protocol" not in text
 
 
 def test_a_missing_results_folder_is_one_line(tmp_path, capsys):
@@ -36,3 +37,15 @@ def test_a_missing_results_folder_is_one_line(tmp_path, capsys):
     assert err.value.code == 2
     message = capsys.readouterr().err.strip()
     assert "nowhere" in message and "\n" not in message
+
+
+def test_a_folder_made_before_the_protocol_is_labelled(results, tmp_path):
+    import shutil
+
+    old = tmp_path / "results"
+    shutil.copytree(results / "table1", old / "mujoco")
+    config = json.loads((old / "mujoco" / "config.json").read_text())
+    del config["seeds"]  # as a folder written before the held-out protocol
+    (old / "mujoco" / "config.json").write_text(json.dumps(config))
+    assert report_main(["--results", str(old)]) == 0
+    assert "**Made before the evaluation protocol**" in (old / "README.md").read_text()
