@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from benchmark.core.atomic_io import check_writable_dir
+from benchmark.core.errors import BenchmarkError
 from benchmark.core.provenance import command_line, git_commit
 from benchmark.experiments.cli import (
     add_media_args,
@@ -35,7 +36,14 @@ from benchmark.experiments.cli import (
 )
 from benchmark.experiments.results_folder import claim
 from benchmark.experiments.runner import run_units
-from benchmark.experiments.table1 import DEFAULT_EPISODES, DEFAULT_WORKERS, RESULT_FILES, build_units, write_outputs
+from benchmark.experiments.table1 import (
+    DEFAULT_EPISODES,
+    DEFAULT_WORKERS,
+    RESULT_FILES,
+    build_units,
+    units_after_failure,
+    write_outputs,
+)
 from benchmark.media.render import RenderUnavailable
 from benchmark.physics import BACKENDS, check_backend
 from benchmark.tasks.episode import TaskConfig
@@ -79,8 +87,13 @@ def main(argv: list[str] | None = None) -> int:
         specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
         commit = git_commit()  # read before any result file is rewritten: the commit of the code that runs
         began = time.perf_counter()
+        failure = None
         with stack:
-            units = run_units(specs, out, workers=args.workers, progress=not args.no_progress, executor=executor)
+            try:
+                units = run_units(specs, out, workers=args.workers, progress=not args.no_progress, executor=executor)
+            except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
+                failure = err
+                units = units_after_failure(specs, out, str(err))
         wall = time.perf_counter() - began
         rows, _, table = write_outputs(out, units, study, backend=args.backend, episodes=args.episodes,
                                        seed=args.seed, sheet=sheet, task=task, workers=args.workers,
@@ -92,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"warning: {message}", file=sys.stderr)
         if gl_error is not None:
             raise RenderUnavailable(f"{gl_error}; the results were written without videos")  # exit status 2
+        if failure is not None:
+            raise BenchmarkError(f"{failure}; the other units were written, the failed ones as n/a")
     return 0
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from benchmark.core.atomic_io import csv_bytes, figure_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
+from benchmark.core.errors import BenchmarkError
 from benchmark.core.provenance import git_commit, versions
 from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.tasks.episode import TaskConfig
@@ -28,7 +29,7 @@ from .axes import AXES, sheet_for
 from .cli import StudyArgs
 from .results_folder import claim
 from .runner import UnitSpec, run_units
-from .table1 import RESULT_COLUMNS
+from .table1 import RESULT_COLUMNS, units_after_failure
 
 STUDY_FILES = ["results.csv", "summary.csv", "table.md", "robustness.png", "config.json"]
 
@@ -124,7 +125,13 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     began = time.perf_counter()
-    units = run_units(specs, out, workers=workers, progress=progress, executor=executor, policies_from=policies_from)
+    failure = None
+    try:
+        units = run_units(specs, out, workers=workers, progress=progress, executor=executor,
+                          policies_from=policies_from)
+    except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
+        failure = err
+        units = units_after_failure(specs, out, str(err))
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"
@@ -148,4 +155,6 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
         "wall_s_this_invocation": round(time.perf_counter() - began, 2),
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items()})
+    if failure is not None:
+        raise BenchmarkError(f"{failure}; the other units were written, the failed ones as n/a")
     return table

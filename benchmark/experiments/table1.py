@@ -45,6 +45,29 @@ def build_units(backend: str, study: StudyArgs, episodes: int, seed: int, sheet:
             for s in study.shapes for m in study.methods for r in study.runs(m)]
 
 
+def units_after_failure(specs: list[UnitSpec], out: Path, error: str) -> list[dict]:
+    """The unit records of ``specs`` after a run in which some failed: each stored unit as it is, each missing
+    one as a record of failed episodes whose status names ``error`` (the table shows it as n/a with the reason).
+    """
+    from .runner import load_unit  # noqa: PLC0415
+
+    reason = "failed: " + (error.strip().splitlines() or ["unknown error"])[-1][:300]
+    records = []
+    for spec in specs:
+        record, _ = load_unit(spec, out)
+        if record is None:
+            rows = [{"backend": spec.backend, "shape": spec.contour.id, "name": spec.contour.name,
+                     "method": spec.method, "train_seed": spec.train_seed, "episode": e, "seed": seed,
+                     "status": reason, "score": float("nan"), "symdiff": float("nan")}
+                    for e, seed in enumerate(test_seeds(spec.seed, spec.episodes))]
+            record = {"key": spec.key(), "settings_key": spec.settings_key(), "git_commit": None,
+                      "shape": spec.contour.id, "method": spec.method, "train_seed": spec.train_seed,
+                      "test_seeds": test_seeds(spec.seed, spec.episodes), "order": [], "curves": [],
+                      "prepare_s": 0.0, "wall_s": 0.0, "policy": {"failed": reason}, "rows": rows}
+        records.append(record)
+    return records
+
+
 def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,
                   sheet: SheetConfig, task: TaskConfig, workers: int, command: str, args: dict,
                   wall_s: float, commit: str | None) -> tuple[list[dict], list[dict], str]:
