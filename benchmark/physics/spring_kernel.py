@@ -34,31 +34,6 @@ from numba import njit
 OK, NON_FINITE = 0, 1
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
-def _resolve(pos, free, own, rest, a, s, cols, tear2, half_e):
-    """Resolve spring ``s`` of vertex ``a`` (0: to the upper neighbour, 1: to the left one), or tear it."""
-    if not own[a, s]:
-        return
-    b = a - cols + s * (cols - 1)
-    dx = pos[a, 0] - pos[b, 0]
-    dy = pos[a, 1] - pos[b, 1]
-    dz = pos[a, 2] - pos[b, 2]
-    length2 = dx * dx + dy * dy + dz * dz
-    if length2 > tear2:
-        own[a, s] = False
-    elif length2 > 0.0:
-        length = math.sqrt(length2)
-        f = (rest[a, s] - length) / length * half_e
-        fa = f * free[a]
-        fb = f * free[b]
-        pos[a, 0] += dx * fa
-        pos[a, 1] += dy * fa
-        pos[a, 2] += dz * fa
-        pos[b, 0] -= dx * fb
-        pos[b, 1] -= dy * fb
-        pos[b, 2] -= dz * fb
-
-
 @njit(cache=True, fastmath={"contract"})
 def relax(pos, free, own, rest, rows, cols, passes, elasticity, tear_length):
     """Gauss-Seidel constraint passes; a spring longer than ``tear_length`` tears (own -> False).
@@ -73,7 +48,26 @@ def relax(pos, free, own, rest, rows, cols, passes, elasticity, tear_length):
             for r in range(max(0, (t - cols + 2) // 2), min(rows - 1, t // 2) + 1):
                 a = r * cols + t - 2 * r
                 for s in range(2):
-                    _resolve(pos, free, own, rest, a, s, cols, tear2, half_e)
+                    if not own[a, s]:
+                        continue
+                    b = a - cols + s * (cols - 1)
+                    dx = pos[a, 0] - pos[b, 0]
+                    dy = pos[a, 1] - pos[b, 1]
+                    dz = pos[a, 2] - pos[b, 2]
+                    length2 = dx * dx + dy * dy + dz * dz
+                    if length2 > tear2:
+                        own[a, s] = False
+                    elif length2 > 0.0:
+                        length = math.sqrt(length2)
+                        f = (rest[a, s] - length) / length * half_e
+                        fa = f * free[a]
+                        fb = f * free[b]
+                        pos[a, 0] += dx * fa
+                        pos[a, 1] += dy * fa
+                        pos[a, 2] += dz * fa
+                        pos[b, 0] -= dx * fb
+                        pos[b, 1] -= dy * fb
+                        pos[b, 2] -= dz * fb
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -83,7 +77,28 @@ def relax_ordered(pos, free, own, rest, order, cols, passes, elasticity, tear_le
     half_e = 0.5 * elasticity
     for _ in range(passes):
         for code in order:
-            _resolve(pos, free, own, rest, code >> 1, code & 1, cols, tear2, half_e)
+            a = code >> 1
+            s = code & 1
+            if not own[a, s]:
+                continue
+            b = a - cols + s * (cols - 1)
+            dx = pos[a, 0] - pos[b, 0]
+            dy = pos[a, 1] - pos[b, 1]
+            dz = pos[a, 2] - pos[b, 2]
+            length2 = dx * dx + dy * dy + dz * dz
+            if length2 > tear2:
+                own[a, s] = False
+            elif length2 > 0.0:
+                length = math.sqrt(length2)
+                f = (rest[a, s] - length) / length * half_e
+                fa = f * free[a]
+                fb = f * free[b]
+                pos[a, 0] += dx * fa
+                pos[a, 1] += dy * fa
+                pos[a, 2] += dz * fa
+                pos[b, 0] -= dx * fb
+                pos[b, 1] -= dy * fb
+                pos[b, 2] -= dz * fb
 
 
 @njit(cache=True)
