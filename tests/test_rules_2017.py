@@ -130,3 +130,32 @@ def test_the_registry_knows_which_methods_learn():
     from baselines.registry import LEARNED_METHODS, METHODS, make_policy
 
     assert {m for m in METHODS if make_policy(m).learned} == set(LEARNED_METHODS)
+
+
+def test_a_re_pinch_over_cut_away_material_leaves_the_segment_unpinched():
+    """MDRL re-pinches at each segment start; where the first segments' cut removed the material there, the
+    pinch grabs nothing (as the 2017 arm would hold nothing): the segment is cut with no pinch and counted."""
+    from benchmark.core.contours import BUILTIN_CONTOURS
+    from benchmark.core.errors import NothingToPinch
+    from benchmark.physics.spring import SpringBackend
+    from benchmark.tasks.episode import Episode
+    from benchmark.tasks.segment_order import ordered_task
+
+    class Cut(SpringBackend):
+        def pinch(self, x, y):
+            if self.updates > self.config.settle_updates:  # any pinch after the first: the material is gone
+                raise NothingToPinch(f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet")
+            return super().pinch(x, y)
+
+    class TwoPinches:
+        def pinch_point(self, segment):
+            return (150.0, 450.0) if segment == 0 else (450.0, 150.0)
+
+        def act(self, _obs):
+            return np.zeros(3)
+
+    task = ordered_task(BUILTIN_CONTOURS[5])  # 2 segments
+    assert task.n_segments == 2
+    result = Episode(task, Cut()).run(TwoPinches(), seed=0)
+    assert result.missed_pinches == 1 and [p[0] for p in result.pinch_points] == [0]
+    assert np.isfinite(result.score)

@@ -14,6 +14,10 @@ class InvalidInput(BenchmarkError, ValueError):
     """A value the user gave is not valid; the message names it and the valid choices."""
 
 
+class NothingToPinch(InvalidInput):
+    """A pinch point over no material (cut away, removed or off the sheet's current extent): nothing grabbed."""
+
+
 class WriteFailed(BenchmarkError, OSError):
     """A result file could not be written (full disk, no permission); nothing was replaced."""
 

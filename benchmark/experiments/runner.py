@@ -171,6 +171,7 @@ def run_unit(spec: UnitSpec) -> dict:
                 result = episode.run(policy, seed=seed, observer=observer)
                 row.update(status="leak" if result.leak else "ok", score=result.score, symdiff=result.symdiff,
                            steps=result.steps, updates=result.updates, refused_moves=result.refused_moves,
+                           missed_pinches=result.missed_pinches,
                            pinch_points=json.dumps(result.pinch_points))
             except SimulationUnstable as err:
                 row.update(status=f"failed: {err}", score=float("nan"), symdiff=float("nan"))

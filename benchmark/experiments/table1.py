@@ -28,7 +28,7 @@ RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "le
                 "learning_curves.png", "config.json"]
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "train_seed", "episode", "seed", "score", "symdiff", "status",
                   "steps",
-                  "updates", "refused_moves", "pinch_points", "wall_s"]
+                  "updates", "refused_moves", "missed_pinches", "pinch_points", "wall_s"]
 # Noise-free episodes are deterministic, so repeats only matter with noise; MuJoCo episodes cost
 # ~0.7 s each, and 5 keep the default mujoco study within 10 minutes on 2 cores.
 DEFAULT_EPISODES = {"spring": 20, "mujoco": 5}

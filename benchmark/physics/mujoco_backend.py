@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from benchmark.core.config import SheetConfig
-from benchmark.core.errors import InvalidInput, SimulationUnstable
+from benchmark.core.errors import InvalidInput, NothingToPinch, SimulationUnstable
 
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
 from .mujoco_layout import SheetLayout, build_layout, owned_springs
@@ -192,7 +192,7 @@ class MujocoBackend(Backend):
         d2 = (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2
         grabbed = (d2 < self.config.pinch_radius_at**2) & self.alive & ~self.clipped
         if not grabbed.any():
-            raise InvalidInput(
+            raise NothingToPinch(
                 f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet; valid: a point over the gauze"
             )
         anchor = np.array([x, y, pos[grabbed, 2].mean()])

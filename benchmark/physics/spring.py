@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from benchmark.core.config import SheetConfig
-from benchmark.core.errors import InvalidInput, SimulationUnstable
+from benchmark.core.errors import InvalidInput, NothingToPinch, SimulationUnstable
 
 from . import spring_kernel
 from .base import Backend, SheetState, check_on_sheet, clip_mask, rest_grid
@@ -86,7 +86,7 @@ class SpringBackend(Backend):
         d2 = (self.pos[:, 0] - x) ** 2 + (self.pos[:, 1] - y) ** 2
         grabbed = (d2 < self.config.pinch_radius_at**2) & self.alive & ~self.clipped
         if not grabbed.any():
-            raise InvalidInput(f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet; valid: a point over the gauze")
+            raise NothingToPinch(f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet; valid: a point over the gauze")
         self._set_pinched(grabbed)
         self._displacement = np.zeros(3)
         return int(grabbed.sum())

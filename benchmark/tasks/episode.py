@@ -25,7 +25,7 @@ import numpy as np
 from benchmark.core import geometry, metrics
 from benchmark.core.config import SheetConfig
 from benchmark.core.contours import Contour
-from benchmark.core.errors import InvalidInput
+from benchmark.core.errors import InvalidInput, NothingToPinch
 from benchmark.core.trajectory import DIRECTIONS, Trajectory, build_trajectory, reassemble_cut_path
 from benchmark.physics.base import Backend, clip_mask
 
@@ -150,6 +150,7 @@ class EpisodeResult:
     updates: int
     refused_moves: int
     pinch_points: list = field(default_factory=list)
+    missed_pinches: int = 0  # re-pinches over material already cut away (those segments went unpinched)
     cut_path: np.ndarray | None = None
     state: object = None
 
@@ -278,6 +279,7 @@ class Episode:
         self.t = 0
         self.refused = 0
         self.pinch_points: list = []
+        self.missed_pinches = 0  # re-pinches over material already cut away (the segment went unpinched)
         self._pinch = None
         self._paths: dict[int, list] = {}
         self._remaining = np.concatenate([s.points for s in self.steps])
@@ -304,7 +306,15 @@ class Episode:
             return
         point = np.asarray(point, dtype=float)
         if self._pinch is None or not np.array_equal(point, self._pinch):
-            self.backend.pinch(float(point[0]), float(point[1]))
+            try:
+                self.backend.pinch(float(point[0]), float(point[1]))
+            except NothingToPinch:  # a re-pinch over material already cut away: this segment goes unpinched
+                if self.t == 0:
+                    raise  # the first pinch of an episode is over the settled sheet: a point that grabs nothing is wrong
+                self.backend.release()
+                self._pinch = None
+                self.missed_pinches += 1
+                return
             self._pinch = point
             self.pinch_points.append((step.segment_position, float(point[0]), float(point[1])))
 
@@ -361,6 +371,7 @@ class Episode:
             symdiff = self.task.symdiff(cut_path)
         return EpisodeResult(score=score, symdiff=symdiff, leak=leak, steps=self.t, updates=state.updates,
                              refused_moves=self.refused, pinch_points=list(self.pinch_points),
+                             missed_pinches=self.missed_pinches,
                              cut_path=cut_path, state=state if with_state else None)
 
     def run(self, policy, seed: int | None = None, observer=None) -> EpisodeResult:
