@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 from pathlib import Path
 
 from benchmark.core.errors import InvalidInput, unknown_choice
@@ -14,6 +15,10 @@ METHODS = {
     "analytic-search": ("baselines.analytic", "AnalyticSearch"),
     "drl": ("baselines.drl", "DRL"),
     "mdrl": ("baselines.mdrl", "MDRL"),
+    "drl-continuous": ("baselines.continuous", "DRLContinuous"),
+    "mdrl-continuous": ("baselines.continuous", "MDRLContinuous"),
+    "drl-continuous-ppo": ("baselines.continuous", "DRLContinuousPPO"),
+    "mdrl-continuous-ppo": ("baselines.continuous", "MDRLContinuousPPO"),
 }
 
 
@@ -23,19 +28,43 @@ METHOD_SOURCES = {
     "fixed": ("fixed.py",),
     "analytic": ("analytic.py", "fixed.py"),
     "analytic-search": ("analytic.py", "fixed.py"),
-    "drl": ("drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
-    "mdrl": ("mdrl.py", "drl.py", "trpo.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl": ("drl.py", "trpo.py", "training.py", "algorithms.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "mdrl": ("mdrl.py", "drl.py", "trpo.py", "training.py", "algorithms.py", "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl-continuous": ("continuous.py", "drl.py", "mdrl.py", "trpo.py", "training.py", "algorithms.py",
+                       "checkpoints.py", "hyperparams/trpo.yml"),
+    "mdrl-continuous": ("continuous.py", "mdrl.py", "drl.py", "trpo.py", "training.py", "algorithms.py",
+                        "checkpoints.py", "hyperparams/trpo.yml"),
+    "drl-continuous-ppo": ("continuous.py", "drl.py", "mdrl.py", "ppo.py", "training.py", "algorithms.py",
+                           "checkpoints.py", "hyperparams/ppo.yml"),
+    "mdrl-continuous-ppo": ("continuous.py", "mdrl.py", "drl.py", "ppo.py", "training.py", "algorithms.py",
+                            "checkpoints.py", "hyperparams/ppo.yml"),
 }
-LEARNED_METHODS = ("drl", "mdrl")  # trained on the suite's MDP (their policies set ``learned = True``)
+# trained on the suite's MDP (their policies set ``learned = True``)
+LEARNED_METHODS = ("drl", "mdrl", "drl-continuous", "mdrl-continuous", "drl-continuous-ppo",
+                   "mdrl-continuous-ppo")
+# the algorithm each learned method trains with (``--hyperparams`` replaces the TRPO settings file only)
+METHOD_ALGORITHMS = {"drl": "trpo", "mdrl": "trpo", "drl-continuous": "trpo", "mdrl-continuous": "trpo",
+                     "drl-continuous-ppo": "ppo", "mdrl-continuous-ppo": "ppo"}
 LEARNED_PACKAGES = ("torch", "stable_baselines3", "sb3_contrib")
 
 
 def method_sources(name: str) -> list[Path]:
-    """The files of the ``baselines`` package that the method ``name`` runs."""
+    """The files of the ``baselines`` package that the method ``name`` runs (its registry entry aside)."""
     if name not in METHODS:
         raise unknown_choice("method", name, METHODS)
     here = Path(__file__).resolve().parent
-    return [here / f for f in ("base.py", "registry.py", *METHOD_SOURCES[name])]
+    return [here / f for f in ("base.py", *METHOD_SOURCES[name])]
+
+
+def method_entry(name: str) -> str:
+    """What the registry says of method ``name``, as text: its class, files, whether it learns, its algorithm.
+
+    A unit's key hashes this rather than the whole of this file, so that adding a method recomputes no
+    other method's units.
+    """
+    if name not in METHODS:
+        raise unknown_choice("method", name, METHODS)
+    return json.dumps([METHODS[name], METHOD_SOURCES[name], name in LEARNED_METHODS, METHOD_ALGORITHMS.get(name)])
 
 
 def parse_methods(spec: str) -> list[str]:
