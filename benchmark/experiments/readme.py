@@ -74,9 +74,10 @@ def provenance(config: dict) -> str:
         " **Made before the evaluation protocol** (no test, selection or training seeds recorded: its episodes "
         "predate the seeded run-to-run variation and its choices were made on its test episodes); rerun its "
         "command to regenerate it.")
-    return (f"Command: `{config.get('command', '?')}`. Wall time of that command: {wall_text} "
-            f"(workers: {config.get('args', {}).get('workers', '?')}); compute summed over its {len(units)} units: "
-            f"{compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
+    return (f"Command: `{config.get('command', '?')}`. Wall time of its last invocation: {wall_text} "
+            f"(workers: {config.get('args', {}).get('workers', '?')}; a resumed run counts only what it computed); "
+            f"compute summed over its {len(units)} units (preparation and test episodes; a learned method's "
+            f"candidate trainings are jobs of their own, not in this sum): {compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
             f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{stale}")
 
 
