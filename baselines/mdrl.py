@@ -173,7 +173,8 @@ class MDRL(ScriptedPolicy):
         order = task.order
         groups, rng = self._groups(task)
         policies = self._train_last(task, backend, order[-1], groups[-1])
-        fixed_best = [self._best_fixed(task, backend, position, group) for position, group in enumerate(groups)]
+        # the best held candidate of every segment but the last (whose candidates are the trained policies)
+        fixed_best = [self._best_fixed(task, backend, position, group) for position, group in enumerate(groups[:-1])]
         combos = self._combinations(groups, fixed_best, rng)
         episode = Episode(task, backend, track_cut_path=False)
         seeds = selection_seeds(self.seed, self.selection_episodes)
@@ -231,7 +232,7 @@ class MDRL(ScriptedPolicy):
         total = int(np.prod(sizes))
         if total <= self.max_combinations:
             return list(itertools.product(*(range(s) for s in sizes)))
-        seeded = {tuple(fixed_best[:-1]) + (last,) for last in range(sizes[-1])}
+        seeded = {tuple(fixed_best) + (last,) for last in range(sizes[-1])}
         while len(seeded) < self.max_combinations:
             seeded.add(tuple(int(rng.integers(s)) for s in sizes))
         return sorted(seeded)
