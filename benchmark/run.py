@@ -18,7 +18,6 @@ import argparse
 import contextlib
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 from benchmark.core.atomic_io import check_writable_dir
@@ -34,7 +33,7 @@ from benchmark.experiments.cli import (
     sheet_config_from_args,
     study_executor,
 )
-from benchmark.experiments.results_folder import claim
+from benchmark.experiments.results_folder import Invocation, claim
 from benchmark.experiments.runner import run_units
 from benchmark.experiments.table1 import (
     DEFAULT_EPISODES,
@@ -86,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             gl_error, media = err, media.without_video()  # the study still runs and writes its results
         specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
         commit = git_commit()  # read before any result file is rewritten: the commit of the code that runs
-        began = time.perf_counter()
+        invocation = Invocation(out, [(s, out) for s in specs])
         failure = None
         with stack:
             try:
@@ -94,10 +93,11 @@ def main(argv: list[str] | None = None) -> int:
             except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
                 failure = err
                 units = units_after_failure(specs, out, str(err))
-        wall = time.perf_counter() - began
+        wall = invocation.elapsed()
         rows, _, table = write_outputs(out, units, study, backend=args.backend, episodes=args.episodes,
                                        seed=args.seed, sheet=sheet, task=task, workers=args.workers,
-                                       command=command, args=vars(args), wall_s=wall, commit=commit)
+                                       command=command, args=vars(args), wall=invocation.fields(commit),
+                                       commit=commit)
         failed = sum(r["status"] != "ok" for r in rows)
         print(f"wrote {out}/table.md ({len(rows)} episodes, {failed} failed) in {wall:.1f} s")
         print(table.split("## Improvement over no-tension, geo")[0])

@@ -13,7 +13,6 @@ displacement. The command line over it is ``python -m benchmark.compare``.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ from benchmark.tasks.episode import TaskConfig
 
 from . import report, statistics
 from .cli import StudyArgs
-from .results_folder import claim
+from .results_folder import Invocation, claim
 from .runner import run_units
 from .table1 import build_units
 
@@ -165,7 +164,7 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
     claim(out, COMPARE_FILES, [s.settings_key() for b in BACKEND_PAIR for s in specs[b]], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     summaries, records, rows = {}, [], {}
-    began = time.perf_counter()
+    invocation = Invocation(out, [(s, runs / b) for b in BACKEND_PAIR for s in specs[b]])
     for backend in BACKEND_PAIR:
         units = run_units(specs[backend], check_writable_dir(runs / backend), workers=workers, progress=progress,
                           executor=executor)
@@ -186,6 +185,6 @@ def run_comparison(study: StudyArgs, *, episodes: int, seed: int, candidates: in
             "methods": study.methods, "units": records, "deformation": deformation, "versions": versions(),
             "seeds": {"test": test_seeds(seed, episodes), "selection": selection_seeds(seed, study.selection_episodes),
                       "train": list(range(study.train_seeds))},
-            "git_commit": commit, "wall_s_this_invocation": round(time.perf_counter() - began, 2)}),
+            "git_commit": commit, **invocation.fields(commit)}),
     })
     return text

@@ -60,6 +60,23 @@ def read_config(folder: Path) -> dict:
     return config
 
 
+def wall_time(config: dict) -> str:
+    """The folder's wall time as a sentence: from scratch (summed over its invocations) where its recorded
+    history starts from an empty folder, else only the last invocation's."""
+    history = config.get("invocations") if isinstance(config.get("invocations"), list) else []
+    scratch = config.get("wall_s_from_scratch")
+    if scratch is not None and history:
+        parts = " + ".join(f"{float(h['wall_s']) / 60:.1f}" for h in history)
+        resumed = "" if len(history) == 1 else f" over {len(history)} invocations ({parts} min)"
+        return (f"Wall time from scratch: **{float(scratch) / 60:.1f} min**{resumed}, started "
+                f"{history[0].get('started_utc', '?')}")
+    wall = config.get("wall_s_this_invocation")
+    if wall is None:
+        return "Wall time: not recorded"
+    return (f"Wall time of its last invocation: {float(wall) / 60:.1f} min (a resumed run counts only what it "
+            "computed; no from-scratch time is recorded for this folder)")
+
+
 def provenance(config: dict) -> str:
     """Command, wall time, commit and the main package versions of a folder, as one markdown paragraph."""
     versions = config.get("versions") or {}
@@ -68,14 +85,13 @@ def provenance(config: dict) -> str:
     units = config.get("units") or []
     compute = sum(float(u.get("wall_s", 0.0)) for u in units) / 60
     commits = sorted({u.get("git_commit") for u in units if u.get("git_commit")})
-    wall = config.get("wall_s_this_invocation")
-    wall_text = f"{float(wall) / 60:.1f} min" if wall is not None else "not recorded"
+    wall_text = wall_time(config)
     stale = "" if "seeds" in config else (
         " **Made before the evaluation protocol** (no test, selection or training seeds recorded: its episodes "
         "predate the seeded run-to-run variation and its choices were made on its test episodes); rerun its "
         "command to regenerate it.")
-    return (f"Command: `{config.get('command', '?')}`. Wall time of its last invocation: {wall_text} "
-            f"(workers: {config.get('args', {}).get('workers', '?')}; a resumed run counts only what it computed); "
+    return (f"Command: `{config.get('command', '?')}`. {wall_text} "
+            f"(workers: {config.get('args', {}).get('workers', '?')}); "
             f"compute summed over its {len(units)} units (preparation and test episodes; a learned method's "
             f"candidate trainings are jobs of their own, not in this sum): {compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
             f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{stale}")

@@ -11,6 +11,8 @@ readable ``config.json`` is never replaced without ``--overwrite``.
 from __future__ import annotations
 
 import json
+import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 from benchmark.core.errors import InvalidInput
@@ -39,3 +41,48 @@ def claim(out: Path, files: list[str], unit_keys: list[str], overwrite: bool = F
     if stored_unit_keys(out) != sorted(unit_keys):
         raise InvalidInput(f"{str(out)!r} holds results made with other settings ({', '.join(existing)}); "
                            "valid: another --out, or --overwrite to replace them")
+
+
+class Invocation:
+    """One invocation of a study over ``pairs`` (unit spec, the folder its unit files live in): its wall time,
+    and the folder's invocation history for ``config.json``.
+
+    Made before the units run. An invocation that finds none of its units stored and none of its learned
+    units' checkpoint folders starts from scratch and starts the history afresh; a resumed one appends to the
+    history in ``out/config.json`` when that records these settings (an invocation killed before it wrote
+    its config.json is not in it). ``wall_s_from_scratch`` is the sum over a history that starts from scratch.
+    """
+
+    def __init__(self, out: Path, pairs: list) -> None:
+        from .runner import LEARNED_METHODS, load_unit  # noqa: PLC0415 - reads unit files only
+
+        self.out, self.keys = out, sorted(spec.settings_key() for spec, _ in pairs)
+        self.reused = sum(load_unit(spec, folder)[0] is not None for spec, folder in pairs)
+        self.checkpoints = sum(spec.policy_dir().is_dir() for spec, _ in pairs
+                               if spec.method in LEARNED_METHODS and spec.run_dir)
+        self.started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        self.began = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.began
+
+    def _previous(self) -> list[dict]:
+        if stored_unit_keys(self.out) != self.keys:
+            return []
+        try:
+            history = json.loads((self.out / "config.json").read_text()).get("invocations")
+        except (OSError, ValueError, AttributeError):
+            return []
+        ok = isinstance(history, list) and all(isinstance(h, dict) and isinstance(h.get("wall_s"), int | float)
+                                               for h in history)
+        return history if ok else []
+
+    def fields(self, commit: str | None) -> dict:
+        """The config.json fields: ``invocations``, ``wall_s_this_invocation``, ``wall_s_from_scratch``."""
+        entry = {"started_utc": self.started, "wall_s": round(self.elapsed(), 2), "units": len(self.keys),
+                 "units_reused": self.reused, "checkpoint_folders_found": self.checkpoints, "git_commit": commit}
+        history = ([] if self.reused == 0 and self.checkpoints == 0 else self._previous()) + [entry]
+        first = history[0]
+        scratch = first.get("units_reused") == 0 and first.get("checkpoint_folders_found") == 0
+        return {"invocations": history, "wall_s_this_invocation": entry["wall_s"],
+                "wall_s_from_scratch": round(sum(h["wall_s"] for h in history), 2) if scratch else None}

@@ -11,7 +11,6 @@ the units and writes ``results.csv``, ``summary.csv``, ``table.md``,
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,7 @@ from benchmark.tasks.segment_order import check_searchable
 from . import report
 from .axes import AXES, sheet_for
 from .cli import StudyArgs
-from .results_folder import claim
+from .results_folder import Invocation, claim
 from .runner import UnitSpec, run_units
 from .table1 import RESULT_COLUMNS, units_after_failure
 
@@ -124,7 +123,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
                     owner.append(value)
     claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
-    began = time.perf_counter()
+    invocation = Invocation(out, [(s, out) for s in specs])
     failure = None
     try:
         units = run_units(specs, out, workers=workers, progress=progress, executor=executor,
@@ -151,8 +150,7 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
                    "key": u["key"], "test_seeds": u.get("test_seeds"),
                    "settings_key": u["settings_key"], "git_commit": u.get("git_commit"),
                    "policy": u["policy"], "wall_s": u["wall_s"]} for u, value in zip(units, owner)],
-        "versions": versions(), "git_commit": commit,
-        "wall_s_this_invocation": round(time.perf_counter() - began, 2),
+        "versions": versions(), "git_commit": commit, **invocation.fields(commit),
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items()})
     if failure is not None:

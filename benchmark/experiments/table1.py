@@ -70,8 +70,11 @@ def units_after_failure(specs: list[UnitSpec], out: Path, error: str) -> list[di
 
 def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,
                   sheet: SheetConfig, task: TaskConfig, workers: int, command: str, args: dict,
-                  wall_s: float, commit: str | None) -> tuple[list[dict], list[dict], str]:
-    """Write the study's files into ``out``; returns (episode rows, summary, the table's markdown)."""
+                  wall: dict, commit: str | None) -> tuple[list[dict], list[dict], str]:
+    """Write the study's files into ``out``; returns (episode rows, summary, the table's markdown).
+
+    ``wall``: the wall-time fields of config.json (:meth:`results_folder.Invocation.fields`).
+    """
     rows = [row for unit in units for row in unit["rows"]]
     summary = report.summarise(rows, study.shapes, study.methods)
     title = f"Tensioning methods on the `{backend}` backend ({sheet.rows}x{sheet.cols} mesh, " \
@@ -99,7 +102,7 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
                    "settings_key": u["settings_key"], "git_commit": u.get("git_commit"), "order": u["order"],
                    "test_seeds": u.get("test_seeds"), "policy": u["policy"], "prepare_s": u["prepare_s"],
                    "wall_s": u["wall_s"]} for u in units],
-        "versions": versions(), "git_commit": commit, "wall_s_this_invocation": round(wall_s, 2),
+        "versions": versions(), "git_commit": commit, **wall,
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items() if data is not None})
     return rows, summary, table
