@@ -17,7 +17,7 @@ from benchmark.core.atomic_io import write_bytes_atomic
 from benchmark.core.errors import InvalidInput
 from benchmark.core.provenance import git_commit
 
-from . import claims, report
+from . import claims, report, variants
 
 MAX_BYTES = 64 * 2**20  # a results file larger than this is not one of ours
 TABLE1_FOLDERS = [("table1", "Table 1, `spring` backend"), ("mujoco", "Table 1, `mujoco` backend"),
@@ -169,6 +169,11 @@ def build(results: Path) -> str:
                   *aggregate_table(rows, shapes, methods), "",
                   f"Per contour: [`{name}/table.md`]({name}/table.md). Improvement per contour with 95 % CIs, the "
                   "last group the mean over contours:", "", f"![improvement]({name}/improvement.png)", ""]
+        variant_lines = variants.section(rows, shapes, methods)
+        if variant_lines:
+            lines += ["### Beyond the paper: arbitrary-direction tensioning and a second algorithm", "",
+                      "Each variant against its counterpart on the same contours and test seeds "
+                      "(`benchmark/experiments/variants.py`):", "", *variant_lines, ""]
         if (folder / "learning_curves.png").is_file():
             lines += ["Learning curves of the chosen policies (every trained candidate's curve: "
                       f"[`{name}/learning_curves.csv`]({name}/learning_curves.csv)):", "",
