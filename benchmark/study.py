@@ -15,14 +15,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from benchmark.core.atomic_io import check_writable_dir
 from benchmark.core.config import SheetConfig
-from benchmark.core.errors import InvalidInput, unknown_choice
+from benchmark.core.errors import unknown_choice
 from benchmark.core.provenance import command_line
 from benchmark.experiments.axes import AXES, parse_values, sheet_for
-from benchmark.experiments.cli import add_study_args, exit_on_user_error, resolve_study_args, study_executor
+from benchmark.experiments.cli import (
+    add_study_args,
+    check_policies_from,
+    exit_on_user_error,
+    resolve_study_args,
+    study_executor,
+)
 from benchmark.experiments.studies import run_study
 from benchmark.physics import BACKENDS, check_backend
 
@@ -41,15 +46,6 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a results folder (e.g. results/spring) whose trained candidates of the same settings "
                              "are copied instead of trained again")
     return parser
-
-
-def check_policies_from(folder: str | None) -> Path | None:
-    """``--policies-from``: an existing folder (InvalidInput otherwise), or None."""
-    if folder is None:
-        return None
-    if not str(folder).strip() or not Path(folder).is_dir():
-        raise InvalidInput(f"invalid --policies-from {folder!r}; valid: an existing results folder, e.g. results/spring")
-    return Path(folder)
 
 
 def main(argv: list[str] | None = None) -> int:

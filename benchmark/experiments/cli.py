@@ -170,6 +170,15 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
                      continuous_action)
 
 
+def check_policies_from(folder: str | None) -> Path | None:
+    """``--policies-from``: an existing folder (InvalidInput otherwise), or None."""
+    if folder is None:
+        return None
+    if not str(folder).strip() or not Path(folder).is_dir():
+        raise InvalidInput(f"invalid --policies-from {folder!r}; valid: an existing results folder, e.g. results/spring")
+    return Path(folder)
+
+
 @contextlib.contextmanager
 def study_executor(args: argparse.Namespace):
     """The executor of ``--executor`` / ``--workers`` / ``--ray-address`` (InvalidInput before anything is written),

@@ -44,7 +44,7 @@ def plan_job(spec: UnitSpec) -> dict:
     """Phase 1 (worker): the training task's cutting order and the candidate trainings."""
     policy = make_policy(spec.method, **spec.policy_kwargs())
     task = ordered_task(spec.contour, _train_sheet(spec), spec.task.for_method(learned=True), seed=spec.seed)
-    return {"order": list(task.order), "jobs": policy.candidate_jobs(task, spec.backend)}
+    return {"order": list(task.order), "jobs": policy.candidate_jobs(task, spec.source().backend)}
 
 
 def train_job(spec: UnitSpec, order: list[int], job: dict) -> bytes:
@@ -55,7 +55,7 @@ def train_job(spec: UnitSpec, order: list[int], job: dict) -> bytes:
     task = CuttingTask(spec.contour, sheet, spec.task.for_method(learned=True), seed=spec.seed, order=tuple(order))
     if job["segment"] is not None:
         task = task.local(job["segment"])
-    return candidate_checkpoint(task, make_backend(spec.backend, sheet), job["meta"])
+    return candidate_checkpoint(task, make_backend(spec.source().backend, sheet), job["meta"])
 
 
 def unit_job(spec: UnitSpec) -> dict:
@@ -108,11 +108,15 @@ def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, sto
     from baselines.checkpoints import MAX_FILE_BYTES, matches  # noqa: PLC0415 - torch only where something trains
 
     trainings: list[tuple[int, Path, Job]] = []
+    waiting: dict[Path, list[int]] = {}  # a checkpoint queued once, for every unit that needs it
     ready = 0
     for j, plan in plans.items():
         folder = specs[j].policy_dir()
         for job in plan["jobs"]:
             path = folder / job["path"]
+            if path in waiting:  # another unit prepared the same way (e.g. a transfer unit and its source)
+                waiting[path].append(j)
+                continue
             if matches(path, job["meta"]):  # trained by an earlier run: not repeated
                 ready += 1
                 continue
@@ -122,6 +126,7 @@ def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, sto
                 ready += 1
                 continue
             label = f"candidate {job['path']} of {_what(specs[j])}"
+            waiting[path] = [j]
             trainings.append((j, path, Job(f"{specs[j].train_key()}/{job['path']}", train_job,
                                            (specs[j], plan["order"], job), label)))
     bar.add(len(trainings) + ready, done=ready)
@@ -133,7 +138,7 @@ def run(executor: Executor, specs: list[UnitSpec], out: Path, bar: Progress, sto
             bar.report(True, job.label)
         else:
             failures.append((job.label, outcome))
-            blocked.add(j)
+            blocked.update(waiting[path])
             bar.report(False, job.label)
     last = [j for j in plans if j not in blocked]  # a unit with a failed candidate waits for a rerun
     for k, outcome in executor.run([Job(specs[j].key(), unit_job, (specs[j],), _what(specs[j])) for j in last]):

@@ -194,6 +194,13 @@ def build(results: Path) -> str:
         lines += ["## The two backends compared (`compare/`)", "", provenance(config), "",
                   "Side by side, rank agreement and the static deformation check: "
                   "[`compare/compare.md`](compare/compare.md).", ""]
+    if (results / "transfer" / "transfer.md").is_file():
+        config = read_config(results / "transfer")
+        text = (results / "transfer" / "transfer.md").read_text()
+        tables = "## " + text.split("\n## ", 1)[1] if "\n## " in text else ""
+        lines += ["## Transfer between the backends (`transfer/`)", "", provenance(config), "",
+                  "Prepared on one backend, tested on both: [`transfer/transfer.md`](transfer/transfer.md).", "",
+                  *[("#" + t if t.startswith("## ") else t) for t in tables.splitlines()], ""]
     lines += ["## Claims", "", "Each claim of the seed paper and of the 2017 study against this suite's numbers "
               "(`spring` Table 1 and robustness studies). A comparison holds when the 95 % CI of the difference "
               "lies on the claimed side of zero and does not hold when it lies on the other side; a claimed level "

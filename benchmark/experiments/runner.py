@@ -14,7 +14,7 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from baselines.registry import LEARNED_METHODS, LEARNED_PACKAGES, make_policy, method_entry, method_sources
@@ -82,13 +82,14 @@ class UnitSpec:
     run_dir: str = ""
     train_sheet: SheetConfig | None = None  # prepare/train under this sheet (default: ``sheet``)
     train_seed: int = 0  # a learned method's training seed (benchmark.core.seeds); scripted methods have one
+    prepare_backend: str = ""  # prepare (choose, train) on this backend, test on ``backend`` (transfer); "": the same
     media: MediaOptions | None = None  # recordings / videos of the test episodes; not part of the key
 
     def _hash(self, **fields) -> str:
         blob = json.dumps({
             "backend": self.backend, "shape": self.contour.id, "closed": self.contour.closed,
             "points": self.contour.points.round(9).tolist(), "method": self.method, "seed": self.seed,
-            "train_seed": self.train_seed,
+            "train_seed": self.train_seed, "prepared_on": self.prepare_backend or None,
             "task": asdict(self.task), "kwargs": self.method_kwargs, **fields,
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
@@ -100,12 +101,23 @@ class UnitSpec:
 
     def key(self) -> str:
         """Hash of the settings and of the code that computes the unit: other code never reuses a unit."""
-        return self._hash(settings=self.settings_key(), code=code_fingerprint(self.method, self.backend))
+        code = code_fingerprint(self.method, self.backend)
+        if self.prepare_backend and self.prepare_backend != self.backend:
+            code += "+" + code_fingerprint(self.method, self.prepare_backend)
+        return self._hash(settings=self.settings_key(), code=code)
+
+    def source(self) -> UnitSpec:
+        """The unit of the backend the method is prepared on (itself unless ``prepare_backend`` names another)."""
+        if not self.prepare_backend or self.prepare_backend == self.backend:
+            return self
+        return replace(self, backend=self.prepare_backend, prepare_backend="")
 
     def train_key(self) -> str:
-        """Hash of what the prepared policy depends on (code included): units tested on other sheets share it."""
-        return self._hash(train_sheet=asdict(self.train_sheet or self.sheet),
-                          code=code_fingerprint(self.method, self.backend))
+        """Hash of what the prepared policy depends on (code included): units tested on other sheets, or on
+        another backend than the one they are prepared on, share it with the unit they are prepared as."""
+        source = self.source()
+        return source._hash(train_sheet=asdict(source.train_sheet or source.sheet),
+                            code=code_fingerprint(source.method, source.backend))
 
     def policy_dir(self) -> Path:
         """Where a learned method's checkpoints and config live (under ``run_dir``)."""
@@ -137,15 +149,17 @@ def run_unit(spec: UnitSpec) -> dict:
     start = time.perf_counter()
     # The policy is prepared on the nominal sheet and tested on ``spec.sheet`` (robustness studies);
     # both cut the nominal task's segment order.
+    # A transfer unit (``prepare_backend``) is prepared on one backend and tested on another.
     train_sheet = spec.train_sheet or spec.sheet
-    train_backend = make_backend(spec.backend, train_sheet)
+    train_backend = make_backend(spec.source().backend, train_sheet)
     policy = make_policy(spec.method, **spec.policy_kwargs())
     rules = spec.task.for_method(learned=policy.learned)  # the 2017 schedule: scripted methods cut every point
     train_task = ordered_task(spec.contour, train_sheet, rules, seed=spec.seed)
-    same = train_sheet == spec.sheet
+    same_sheet = train_sheet == spec.sheet
+    same = same_sheet and spec.source() is spec
     backend = train_backend if same else make_backend(spec.backend, spec.sheet)
-    task = train_task if same else CuttingTask(spec.contour, spec.sheet, rules, seed=spec.seed,
-                                               order=train_task.order)
+    task = train_task if same_sheet else CuttingTask(spec.contour, spec.sheet, rules, seed=spec.seed,
+                                                     order=train_task.order)
     if hasattr(policy, "run_dir") and spec.run_dir:
         policy.run_dir = spec.policy_dir()
     if hasattr(policy, "outbox"):
@@ -184,7 +198,7 @@ def run_unit(spec: UnitSpec) -> dict:
     curves = policy.learning_curves() if hasattr(policy, "learning_curves") and not prepare_error else []
     return {"key": spec.key(), "settings_key": spec.settings_key(), "git_commit": git_commit(),
             "shape": spec.contour.id, "method": spec.method, "train_seed": spec.train_seed,
-            "test_seeds": seeds, "order": list(task.order), "curves": curves,
+            "prepared_on": spec.source().backend, "test_seeds": seeds, "order": list(task.order), "curves": curves,
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
             "policy": describe, "rows": rows, "media_errors": media_errors,
             "files": dict(getattr(policy, "outbox", None) or {})}
