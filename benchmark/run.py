@@ -34,13 +34,12 @@ from benchmark.experiments.cli import (
     study_executor,
 )
 from benchmark.experiments.results_folder import Invocation, claim
-from benchmark.experiments.runner import run_units
 from benchmark.experiments.table1 import (
     DEFAULT_EPISODES,
     DEFAULT_WORKERS,
     RESULT_FILES,
     build_units,
-    units_after_failure,
+    run_recording_failures,
     write_outputs,
 )
 from benchmark.media.render import RenderUnavailable
@@ -86,13 +85,9 @@ def main(argv: list[str] | None = None) -> int:
         specs = [dataclasses.replace(s, media=media if media.enabled else None) for s in specs]
         commit = git_commit()  # read before any result file is rewritten: the commit of the code that runs
         invocation = Invocation(out, [(s, out) for s in specs])
-        failure = None
         with stack:
-            try:
-                units = run_units(specs, out, workers=args.workers, progress=not args.no_progress, executor=executor)
-            except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
-                failure = err
-                units = units_after_failure(specs, out, str(err))
+            units, failure = run_recording_failures(specs, out, workers=args.workers, progress=not args.no_progress,
+                                                    executor=executor)
         wall = invocation.elapsed()
         rows, _, table = write_outputs(out, units, study, backend=args.backend, episodes=args.episodes,
                                        seed=args.seed, sheet=sheet, task=task, workers=args.workers,

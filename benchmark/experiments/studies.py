@@ -27,8 +27,8 @@ from . import report
 from .axes import AXES, sheet_for
 from .cli import StudyArgs
 from .results_folder import Invocation, claim
-from .runner import UnitSpec, run_units
-from .table1 import RESULT_COLUMNS, units_after_failure
+from .runner import UnitSpec
+from .table1 import RESULT_COLUMNS, run_recording_failures
 
 STUDY_FILES = ["results.csv", "summary.csv", "table.md", "robustness.png", "config.json"]
 
@@ -124,13 +124,8 @@ def run_study(axis: str, values: list, study: StudyArgs, *, backend: str, episod
     claim(out, STUDY_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     invocation = Invocation(out, [(s, out) for s in specs])
-    failure = None
-    try:
-        units = run_units(specs, out, workers=workers, progress=progress, executor=executor,
-                          policies_from=policies_from)
-    except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
-        failure = err
-        units = units_after_failure(specs, out, str(err))
+    units, failure = run_recording_failures(specs, out, workers=workers, progress=progress, executor=executor,
+                                            policies_from=policies_from)
     rows = [{**row, "value": value} for unit, value in zip(units, owner) for row in unit["rows"]]
     summary = summarise_axis(rows, values, study.shapes, study.methods)
     title = f"Robustness to {AXES[axis][0]}, shape(s) {args['shapes']}, `{backend}` backend"

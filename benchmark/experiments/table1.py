@@ -15,6 +15,7 @@ from pathlib import Path
 
 from benchmark.core.atomic_io import csv_bytes, json_bytes, write_files_atomic
 from benchmark.core.config import SheetConfig
+from benchmark.core.errors import BenchmarkError
 from benchmark.core.provenance import versions
 from benchmark.core.seeds import selection_seeds, test_seeds
 from benchmark.tasks.episode import TaskConfig
@@ -22,7 +23,7 @@ from benchmark.tasks.segment_order import check_searchable
 
 from . import curves, report
 from .cli import StudyArgs
-from .runner import UnitSpec
+from .runner import UnitSpec, run_units
 
 RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "learning_curves.csv",
                 "learning_curves.png", "config.json"]
@@ -66,6 +67,15 @@ def units_after_failure(specs: list[UnitSpec], out: Path, error: str) -> list[di
                       "prepare_s": 0.0, "wall_s": 0.0, "policy": {"failed": reason}, "rows": rows}
         records.append(record)
     return records
+
+
+def run_recording_failures(specs: list[UnitSpec], out: Path, **kwargs) -> tuple[list[dict], BenchmarkError | None]:
+    """``run_units(specs, out, **kwargs)``; when some units fail (BenchmarkError), the stored records and
+    the failed ones as n/a (:func:`units_after_failure`), with the error, so that the tables are still written."""
+    try:
+        return run_units(specs, out, **kwargs), None
+    except BenchmarkError as err:
+        return units_after_failure(specs, out, str(err)), err
 
 
 def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: str, episodes: int, seed: int,

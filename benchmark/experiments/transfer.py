@@ -30,8 +30,8 @@ from benchmark.tasks.episode import TaskConfig
 from . import statistics
 from .cli import StudyArgs
 from .results_folder import Invocation, claim
-from .runner import UnitSpec, run_units
-from .table1 import RESULT_COLUMNS, build_units, units_after_failure
+from .runner import UnitSpec
+from .table1 import RESULT_COLUMNS, build_units, run_recording_failures
 
 TRANSFER_FILES = ["results.csv", "transfer.md", "config.json"]
 DEFAULT_DIRECTIONS = "spring:mujoco,mujoco:spring"
@@ -119,13 +119,8 @@ def run_transfer(directions: list[tuple[str, str]], study: StudyArgs, *, episode
     claim(out, TRANSFER_FILES, [s.settings_key() for s in specs], overwrite)
     commit = git_commit()  # read before any result file is rewritten
     invocation = Invocation(out, [(s, out) for s in specs])
-    failure = None
-    try:
-        units = run_units(specs, out, workers=workers, progress=progress, executor=executor,
-                          policies_from=policies_from)
-    except BenchmarkError as err:  # some units failed: the others are written, the failed ones as n/a
-        failure = err
-        units = units_after_failure(specs, out, str(err))
+    units, failure = run_recording_failures(specs, out, workers=workers, progress=progress, executor=executor,
+                                            policies_from=policies_from)
     rows = [{**row, "prepared_on": spec.source().backend} for spec, unit in zip(specs, units) for row in unit["rows"]]
     text = transfer_markdown(rows, directions, study.shapes, study.methods, command)
     write_files_atomic({
