@@ -10,6 +10,13 @@ on each; ``--baseline`` adds ``mujoco-baseline``, the MuJoCo backend under
 :data:`~benchmark.physics.mujoco_model.BASELINE_OPTIONS` (the settings before
 the 2-step scheme: 4 steps of 4 ms). Each repeat runs every variant back to
 back, so a loaded machine slows all of them alike; medians are reported.
+
+``python -m benchmark.perf --training drl [--shape 11] [--repeats 5]`` times the
+training loop: seconds per candidate training of a learned method at its
+configured budget (baselines/hyperparams), one line per candidate (the first
+also pays for imports, compilation and settling the training levels, so it is
+left out of the median), and as its last line ``s_per_candidate=<median>``. The
+Table 1 wall time is about (number of candidate trainings) x that / workers.
 """
 
 from __future__ import annotations
@@ -22,7 +29,10 @@ import time
 import numpy as np
 
 from benchmark.experiments.cli import add_sheet_args, check_at_least, exit_on_user_error, sheet_config_from_args
-from benchmark.physics import BACKENDS, make_backend
+from baselines.registry import LEARNED_METHODS
+from benchmark.core.contours import BUILTIN_CONTOURS
+from benchmark.core.errors import unknown_choice
+from benchmark.physics import BACKENDS, check_backend, make_backend
 
 ENV_TASK = "cut_11_diagonal"
 
@@ -72,6 +82,27 @@ def _variant_env(name: str, config):
     return CuttingEnv(suite.make_environment(cutting, _variant_backend(name, config)))
 
 
+def measure_training(method: str, backend: str, config, shape: int, candidates: int) -> list[float]:
+    """Seconds of each of the first ``candidates`` + 1 candidate trainings of ``method`` on built-in contour
+    ``shape`` (test seed 0, training seed 0), as a Table 1 unit trains them (one job each)."""
+    from benchmark.experiments import phases  # noqa: PLC0415 - torch only for --training
+    from benchmark.experiments.cli import StudyArgs
+    from benchmark.experiments.runner import UnitSpec
+    from benchmark.tasks.episode import TaskConfig
+
+    study = StudyArgs([method], BUILTIN_CONTOURS, [shape])
+    spec = UnitSpec(backend, BUILTIN_CONTOURS[shape], method, 1, 0, config, TaskConfig(),
+                    study.method_kwargs(method, 30), "")
+    plan = phases.plan_job(spec)
+    times = []
+    for job in plan["jobs"][: candidates + 1]:
+        start = time.perf_counter()
+        phases.train_job(spec, plan["order"], job)
+        times.append(time.perf_counter() - start)
+        print(f"candidate {job['path']}: {times[-1]:.2f} s", flush=True)
+    return times
+
+
 def compare_all(config, variants: list[str], repeats: int, updates: dict, env_steps: int) -> dict:
     """{variant: (median updates/s, median env steps/s)}; every repeat times every variant back to back."""
     backends = {v: _variant_backend(v, config) for v in variants}
@@ -94,7 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", action="store_true", help="with --all: add mujoco-baseline (BASELINE_OPTIONS)")
     parser.add_argument("--updates", type=int, default=None, help="updates per repeat (default: per backend)")
     parser.add_argument("--env-steps", type=int, default=300, help="with --all: env steps per repeat")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="repeats (with --training: candidates timed)")
+    parser.add_argument("--training", default=None, metavar="METHOD",
+                        help=f"time candidate trainings of a learned method ({', '.join(LEARNED_METHODS)})")
+    parser.add_argument("--shape", type=int, default=11, help="with --training: the built-in contour (default 11)")
     add_sheet_args(parser)
     args = parser.parse_args(argv)
     with exit_on_user_error():
@@ -103,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         check_at_least("--repeats", args.repeats, 1)
         check_at_least("--env-steps", args.env_steps, 1)
         config = sheet_config_from_args(args)
+        if args.training is not None:
+            return _training_main(args, config)
         if args.all:
             variants = list(BACKENDS) + (["mujoco-baseline"] if args.baseline else [])
             counts = {v: args.updates or (2000 if v == "spring" else 200) for v in variants}
@@ -125,6 +161,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"backend={args.backend} mesh={config.rows}x{config.cols} median {median:,.0f} updates/s "
               f"({1e6 / median:.1f} us per update, dt={config.dt} s)")
         print(f"updates_per_s={median:.0f}")
+    return 0
+
+
+def _training_main(args, config) -> int:
+    if args.training not in LEARNED_METHODS:
+        raise unknown_choice("--training", args.training, LEARNED_METHODS)
+    check_backend(args.backend)
+    if args.shape not in BUILTIN_CONTOURS:
+        raise unknown_choice("--shape", args.shape, list(BUILTIN_CONTOURS))
+    times = measure_training(args.training, args.backend, config, args.shape, args.repeats)
+    steady = times[1:] or times
+    median = statistics.median(steady)
+    print(f"method={args.training} backend={args.backend} shape={args.shape} mesh={config.rows}x{config.cols}: "
+          f"median {median:.2f} s per candidate training over {len(steady)} (first {times[0]:.2f} s)")
+    print(f"s_per_candidate={median:.3f}")
     return 0
 
 

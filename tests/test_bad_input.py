@@ -104,6 +104,8 @@ def test_compare_bad_input(finished, capsys, extra, needle):
     (["--updates", "-1"], "invalid --updates -1"),
     (["--repeats", "0"], "invalid --repeats 0"),
     (["--backend", "nope"], "unknown backend 'nope'"),
+    (["--training", "fixed"], "unknown --training 'fixed'"),
+    (["--training", "drl", "--shape", "99"], "unknown --shape 99"),
 ])
 def test_perf_bad_input(capsys, argv, needle):
     _fails_in_one_line(perf.main, argv, capsys, needle)
