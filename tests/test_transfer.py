@@ -30,7 +30,8 @@ def test_a_transfer_unit_is_prepared_as_its_source_and_keyed_apart_from_both():
     assert moved.policy_dir() == native.policy_dir()
     assert moved.train_key() != _spec("mujoco").train_key()  # trained on mujoco is another policy
     assert len({native.key(), moved.key(), _spec("mujoco").key()}) == 3
-    assert _spec("mujoco", prepare_backend="mujoco").source() == _spec("mujoco", prepare_backend="mujoco")
+    same = _spec("mujoco", prepare_backend="mujoco")  # prepared where it is tested: a plain unit
+    assert (same.key(), same.train_key()) == (_spec("mujoco").key(), _spec("mujoco").train_key())
 
 
 @pytest.mark.parametrize("text", ["spring:spring", "spring", "spring:nope", "a:b:c"])

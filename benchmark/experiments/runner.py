@@ -89,7 +89,7 @@ class UnitSpec:
         blob = json.dumps({
             "backend": self.backend, "shape": self.contour.id, "closed": self.contour.closed,
             "points": self.contour.points.round(9).tolist(), "method": self.method, "seed": self.seed,
-            "train_seed": self.train_seed, "prepared_on": self.prepare_backend or None,
+            "train_seed": self.train_seed, "prepared_on": self._elsewhere() or None,
             "task": asdict(self.task), "kwargs": self.method_kwargs, **fields,
         }, sort_keys=True, default=str)  # fmt: skip
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
@@ -102,15 +102,17 @@ class UnitSpec:
     def key(self) -> str:
         """Hash of the settings and of the code that computes the unit: other code never reuses a unit."""
         code = code_fingerprint(self.method, self.backend)
-        if self.prepare_backend and self.prepare_backend != self.backend:
+        if self._elsewhere():
             code += "+" + code_fingerprint(self.method, self.prepare_backend)
         return self._hash(settings=self.settings_key(), code=code)
 
+    def _elsewhere(self) -> str:
+        """``prepare_backend`` when it names another backend than ``backend``, else ""."""
+        return self.prepare_backend if self.prepare_backend not in ("", self.backend) else ""
+
     def source(self) -> UnitSpec:
         """The unit of the backend the method is prepared on (itself unless ``prepare_backend`` names another)."""
-        if not self.prepare_backend or self.prepare_backend == self.backend:
-            return self
-        return replace(self, backend=self.prepare_backend, prepare_backend="")
+        return replace(self, backend=self.prepare_backend, prepare_backend="") if self._elsewhere() else self
 
     def train_key(self) -> str:
         """Hash of what the prepared policy depends on (code included): units tested on other sheets, or on
