@@ -17,7 +17,7 @@ from benchmark.core.atomic_io import write_bytes_atomic
 from benchmark.core.errors import InvalidInput
 from benchmark.core.provenance import git_commit
 
-from . import claims, report
+from . import claims, report, variants
 
 MAX_BYTES = 64 * 2**20  # a results file larger than this is not one of ours
 TABLE1_FOLDERS = [("table1", "Table 1, `spring` backend"), ("mujoco", "Table 1, `mujoco` backend"),
@@ -169,6 +169,11 @@ def build(results: Path) -> str:
                   *aggregate_table(rows, shapes, methods), "",
                   f"Per contour: [`{name}/table.md`]({name}/table.md). Improvement per contour with 95 % CIs, the "
                   "last group the mean over contours:", "", f"![improvement]({name}/improvement.png)", ""]
+        variant_lines = variants.section(rows, shapes, methods)
+        if variant_lines:
+            lines += ["### Beyond the paper: arbitrary-direction tensioning and a second algorithm", "",
+                      "Each variant against its counterpart on the same contours and test seeds "
+                      "(`benchmark/experiments/variants.py`):", "", *variant_lines, ""]
         if (folder / "learning_curves.png").is_file():
             lines += ["Learning curves of the chosen policies (every trained candidate's curve: "
                       f"[`{name}/learning_curves.csv`]({name}/learning_curves.csv)):", "",
@@ -189,6 +194,13 @@ def build(results: Path) -> str:
         lines += ["## The two backends compared (`compare/`)", "", provenance(config), "",
                   "Side by side, rank agreement and the static deformation check: "
                   "[`compare/compare.md`](compare/compare.md).", ""]
+    if (results / "transfer" / "transfer.md").is_file():
+        config = read_config(results / "transfer")
+        text = (results / "transfer" / "transfer.md").read_text()
+        tables = "## " + text.split("\n## ", 1)[1] if "\n## " in text else ""
+        lines += ["## Transfer between the backends (`transfer/`)", "", provenance(config), "",
+                  "Prepared on one backend, tested on both: [`transfer/transfer.md`](transfer/transfer.md).", "",
+                  *[("#" + t if t.startswith("## ") else t) for t in tables.splitlines()], ""]
     lines += ["## Claims", "", "Each claim of the seed paper and of the 2017 study against this suite's numbers "
               "(`spring` Table 1 and robustness studies). A comparison holds when the 95 % CI of the difference "
               "lies on the claimed side of zero and does not hold when it lies on the other side; a claimed level "
