@@ -170,11 +170,18 @@ class LearningCurve(BaseCallback):
 def learn(model, timesteps: int, zero_baseline: bool) -> list[float]:
     """Run ``model.learn`` for ``timesteps``; returns the learning curve (mean return per iteration)."""
     curve = LearningCurve()
-    with warnings.catch_warnings():
-        if zero_baseline:  # no critic updates: sb3 logs the mean of an empty list of value losses
-            warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
-            warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
-        model.learn(total_timesteps=timesteps, callback=curve)
+    # The policy's distributions are built from its own logits / means at every step; checking their
+    # arguments each time costs ~5 % of a training and can never fail here.
+    validating = torch.distributions.Distribution._validate_args
+    torch.distributions.Distribution.set_default_validate_args(False)
+    try:
+        with warnings.catch_warnings():
+            if zero_baseline:  # no critic updates: sb3 logs the mean of an empty list of value losses
+                warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
+                warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
+            model.learn(total_timesteps=timesteps, callback=curve)
+    finally:
+        torch.distributions.Distribution.set_default_validate_args(validating)
     return curve.returns
 
 

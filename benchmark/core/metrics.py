@@ -133,13 +133,21 @@ class GridScoreParts:
 
 
 def grid_score_parts(
-    rest, removed, rows: int, cols: int, dense_trajectory, radius: float = 10.0, rule: str = "points"
+    rest, removed, rows: int, cols: int, dense_trajectory, radius: float = 10.0, rule: str = "points",
+    shape: np.ndarray | None = None,
 ) -> GridScoreParts:
-    """Every count of :func:`grid_score`, for debugging and tests (same arguments)."""
+    """Every count of :func:`grid_score`, for debugging and tests (same arguments).
+
+    ``shape``: the (rows, cols) :func:`shape_cells` of these arguments when the caller has them already
+    (they depend on the rest mesh and the trajectory only, not on the cut).
+    """
     removed = np.asarray(removed)
     if removed.shape != (rows * cols,) or removed.dtype != bool:
         raise InvalidInput(f"invalid removed mask {removed.dtype} {removed.shape}; valid: bool ({rows * cols},)")
-    shape = shape_cells(rest, rows, cols, dense_trajectory, radius, rule)
+    if shape is None:
+        shape = shape_cells(rest, rows, cols, dense_trajectory, radius, rule)
+    elif shape.shape != (rows, cols) or shape.dtype != bool:
+        raise InvalidInput(f"invalid shape cells {shape.dtype} {shape.shape}; valid: bool ({rows}, {cols})")
     outside = flood_fill(~shape, (0, 0))
     n_shape, n_out = int(shape.sum()), int(outside.sum())
     inside = rows * cols - n_out - n_shape

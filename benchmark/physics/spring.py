@@ -99,15 +99,17 @@ class SpringBackend(Backend):
 
     def _set_pinched(self, pinched: np.ndarray) -> None:
         self.pinched = pinched
+        self._pinched_ids = np.flatnonzero(pinched)  # indexing by ids is several times cheaper than by the mask
         self.fixed = self.clipped | pinched
         self._free = (~self.fixed).astype(np.float64)
 
     def _translate_pinch(self, move: np.ndarray) -> None:
+        ids = self._pinched_ids
         if self.config.pinned_velocity:  # 2017: stop the patch, then move it; the move carries on as velocity
-            self.prev[self.pinched] = self.pos[self.pinched]
+            self.prev[ids] = self.pos[ids]
         else:
-            self.prev[self.pinched] += move
-        self.pos[self.pinched] += move
+            self.prev[ids] += move
+        self.pos[ids] += move
 
     def set_scissors(self, x: float | None, y: float | None) -> None:
         if x is None or y is None:

@@ -230,10 +230,21 @@ class CuttingTask:
         fills always meet: it is scored by the plain formula and never called a leak.
         """
         parts = metrics.grid_score_parts(state.rest, ~state.alive, state.rows, state.cols, self.trajectory.dense,
-                                         radius=self.config.cut_radius_at)
+                                         radius=self.config.cut_radius_at, shape=self._shape_cells(state))
         if not self.cuts_whole_contour:
             return parts.raw, False
         return parts.reported, parts.leak
+
+    def _shape_cells(self, state) -> np.ndarray:
+        """The grid score's shape cells of this task's trajectory on ``state``'s rest mesh, computed once per
+        rest mesh (they do not depend on the cut)."""
+        cached = getattr(self, "_shape_cache", None)
+        if cached is None or cached[0].shape != state.rest.shape or not np.array_equal(cached[0], state.rest):
+            cells = metrics.shape_cells(state.rest, state.rows, state.cols, self.trajectory.dense,
+                                        radius=self.config.cut_radius_at)
+            cached = (np.array(state.rest, copy=True), cells)
+            self._shape_cache = cached
+        return cached[1]
 
     @property
     def cuts_whole_contour(self) -> bool:
