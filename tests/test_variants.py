@@ -55,3 +55,30 @@ def test_the_section_lists_only_pairs_present_and_answers_the_open_question():
     assert "better on 1 and worse on 0 of 1 contours" in lines[-1]
     missing = variants.compare(rows, [1], "mdrl-continuous", "mdrl")
     assert math.isnan(missing.difference.value) and missing.contours == 0
+
+
+def test_the_report_compares_planar_and_3d_moves_from_their_two_folders(tmp_path):
+    import csv
+    import json
+
+    from benchmark.experiments.readme import ACTION_FOLDERS, action_choice
+
+    # no-tension -100 on both contours; planar improves 30 %, 3-D 40 % (scores -70 and -60, +-1 spread)
+    per_folder = {ACTION_FOLDERS[0]: [-70.0, -71.0, -69.0], ACTION_FOLDERS[1]: [-60.0, -61.0, -59.0]}
+    for name, scores in per_folder.items():
+        folder = tmp_path / name
+        folder.mkdir(parents=True)
+        rows = [{"shape": s, "method": m, "seed": k, "status": "ok", "score": v, "symdiff": 1.0}
+                for s in (1, 2) for m, values in (("no-tension", [-100.0] * 3), ("drl-continuous", scores))
+                for k, v in enumerate(values)]
+        with open(folder / "results.csv", "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        (folder / "config.json").write_text(json.dumps({"command": f"python -m benchmark.run {name}", "args": {},
+                                                        "methods": ["no-tension", "drl-continuous"],
+                                                        "shapes": [1, 2], "units": []}))
+    text = "\n".join(action_choice(tmp_path))
+    assert "3-D moves (dx, dy, dz) against planar moves" in text and ": better (+10.0 [" in text
+    assert "better on 2 and worse on 0 of 2 contours" in text
+    assert action_choice(tmp_path / "nowhere") == []

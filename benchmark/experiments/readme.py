@@ -146,6 +146,41 @@ def claims_for(table1: tuple[list[dict], list[int], list[str]] | None, noise: li
     return out
 
 
+ACTION_FOLDERS = ("continuous-action/continuous", "continuous-action/continuous-3d")
+
+
+def action_choice(results: Path) -> list[str]:
+    """The measurement behind the continuous rows' action: the same method trained with planar and with
+    3-D moves (two folders of benchmark.run, same contours and seeds), compared by
+    :func:`benchmark.experiments.variants.compare`; empty when either folder is missing."""
+    folders = [results / name for name in ACTION_FOLDERS]
+    if not all((f / "results.csv").is_file() for f in folders):
+        return []
+    rows, shapes, method = [], None, None
+    for folder, name in zip(folders, ACTION_FOLDERS):
+        config = read_config(folder)
+        learned = [m for m in config.get("methods", []) if m != "no-tension"]
+        if len(learned) != 1 or (method is not None and learned != [method]):
+            return [f"(`{name}`: expected one learned method, the same in both folders; not compared)", ""]
+        method, shapes = learned[0], shapes or config.get("shapes", [])
+        action = name.rsplit("/", 1)[1]
+        for row in read_rows(folder / "results.csv"):
+            if row["method"] == "no-tension":
+                if name == ACTION_FOLDERS[0]:
+                    rows.append(row)
+            else:
+                rows.append({**row, "method": action})
+    result = variants.compare(rows, shapes, "continuous-3d", "continuous", "the vertical component")
+    lines = [f"## The continuous action: planar or 3-D moves (`{ACTION_FOLDERS[0]}/`, `{ACTION_FOLDERS[1]}/`)", ""]
+    for folder in folders:
+        lines += [provenance(read_config(folder)), ""]
+    lines += [f"`{method}` with 3-D moves (dx, dy, dz) against planar moves (dx, dy), on contours "
+              f"{', '.join(str(s) for s in shapes)}, the same test seeds: {result.verdict} "
+              f"({result.difference.text()} points of improvement; better on {result.better} and worse on "
+              f"{result.worse} of {result.contours} contours beyond their CIs).", ""]
+    return lines
+
+
 def build(results: Path) -> str:
     """The report's markdown for the folders found under ``results``."""
     commit = git_commit()
@@ -194,6 +229,7 @@ def build(results: Path) -> str:
         lines += ["## The two backends compared (`compare/`)", "", provenance(config), "",
                   "Side by side, rank agreement and the static deformation check: "
                   "[`compare/compare.md`](compare/compare.md).", ""]
+    lines += action_choice(results)
     if (results / "transfer" / "transfer.md").is_file():
         config = read_config(results / "transfer")
         text = (results / "transfer" / "transfer.md").read_text()
