@@ -54,10 +54,11 @@ class Invocation:
     """
 
     def __init__(self, out: Path, pairs: list) -> None:
-        from .runner import LEARNED_METHODS, load_unit  # noqa: PLC0415 - reads unit files only
+        from .runner import LEARNED_METHODS  # noqa: PLC0415 - the runner builds on this module's neighbours
 
         self.out, self.keys = out, sorted(spec.settings_key() for spec, _ in pairs)
-        self.reused = sum(load_unit(spec, folder)[0] is not None for spec, folder in pairs)
+        # a unit file is named by its key: its presence is enough (the runner reads and checks it)
+        self.reused = sum(spec.path(folder).is_file() for spec, folder in pairs)
         self.checkpoints = sum(spec.policy_dir().is_dir() for spec, _ in pairs
                                if spec.method in LEARNED_METHODS and spec.run_dir)
         self.started = datetime.now(timezone.utc).isoformat(timespec="seconds")

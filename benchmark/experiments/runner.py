@@ -153,12 +153,13 @@ def run_unit(spec: UnitSpec) -> dict:
     # both cut the nominal task's segment order.
     # A transfer unit (``prepare_backend``) is prepared on one backend and tested on another.
     train_sheet = spec.train_sheet or spec.sheet
-    train_backend = make_backend(spec.source().backend, train_sheet)
+    source = spec.source()
+    train_backend = make_backend(source.backend, train_sheet)
     policy = make_policy(spec.method, **spec.policy_kwargs())
     rules = spec.task.for_method(learned=policy.learned)  # the 2017 schedule: scripted methods cut every point
     train_task = ordered_task(spec.contour, train_sheet, rules, seed=spec.seed)
     same_sheet = train_sheet == spec.sheet
-    same = same_sheet and spec.source() is spec
+    same = same_sheet and source is spec
     backend = train_backend if same else make_backend(spec.backend, spec.sheet)
     task = train_task if same_sheet else CuttingTask(spec.contour, spec.sheet, rules, seed=spec.seed,
                                                      order=train_task.order)
@@ -200,7 +201,7 @@ def run_unit(spec: UnitSpec) -> dict:
     curves = policy.learning_curves() if hasattr(policy, "learning_curves") and not prepare_error else []
     return {"key": spec.key(), "settings_key": spec.settings_key(), "git_commit": git_commit(),
             "shape": spec.contour.id, "method": spec.method, "train_seed": spec.train_seed,
-            "prepared_on": spec.source().backend, "test_seeds": seeds, "order": list(task.order), "curves": curves,
+            "prepared_on": source.backend, "test_seeds": seeds, "order": list(task.order), "curves": curves,
             "prepare_s": round(prepare_s, 3), "wall_s": round(time.perf_counter() - start, 3),
             "policy": describe, "rows": rows, "media_errors": media_errors,
             "files": dict(getattr(policy, "outbox", None) or {})}
