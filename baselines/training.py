@@ -18,6 +18,7 @@ import numpy as np
 import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from benchmark.core.errors import InvalidInput, unknown_choice
@@ -170,6 +171,9 @@ class LearningCurve(BaseCallback):
 def learn(model, timesteps: int, zero_baseline: bool) -> list[float]:
     """Run ``model.learn`` for ``timesteps``; returns the learning curve (mean return per iteration)."""
     curve = LearningCurve()
+    # sb3's default logger makes an empty folder in the temp directory at every `learn` (one per candidate
+    # trained); a logger with no outputs writes nothing anywhere (the curve is recorded by the callback).
+    model.set_logger(Logger(folder=None, output_formats=[]))
     # The policy's distributions are built from its own logits / means at every step; checking their
     # arguments each time costs ~5 % of a training and can never fail here.
     validating = torch.distributions.Distribution._validate_args

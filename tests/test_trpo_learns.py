@@ -70,3 +70,17 @@ def test_trpo_improves_the_return_where_a_better_policy_clearly_exists():
             obs, reward, done, _, _ = env.step(action)
         returns.append(reward)
     assert np.mean(returns) > expected_random + 2.0
+
+
+def test_training_writes_nothing_to_the_temp_directory(tmp_path, monkeypatch):
+    """sb3's default logger makes a folder in the temp directory per `learn`; a suite training makes none."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    params = {**trpo.load_hyperparams("default"), "iterations": 1}
+    trpo.seed_everything(0)
+    n_envs, per_env = trpo.batch_layout(params, T)
+    model = trpo.make_model(DummyVecEnv([Reach for _ in range(n_envs)]), per_env, params, seed=0)
+    trpo.learn(model, n_envs * per_env, zero_baseline=True)
+    assert list(tmp_path.iterdir()) == []
