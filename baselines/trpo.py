@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from benchmark.core.errors import unknown_choice
 from benchmark.tasks.episode import CuttingTask
 
+from .policies import ZeroBaselinePolicy
 from .training import (  # noqa: F401 - re-exported: the names every caller of the TRPO baseline uses
     ACTIVATIONS,
     COMMON_KEYS,
@@ -73,12 +74,14 @@ def make_model(env: DummyVecEnv, per_env: int, params: dict, seed: int) -> TRPO:
     weights fit the network its settings describe. ``baseline: zero`` zeroes the value
     head (weights and bias: every value prediction is exactly 0) and never fits it
     (no critic updates, whatever ``n_critic_updates`` says), so with gamma = gae_lambda = 1
-    the advantages are the Monte Carlo returns.
+    the advantages are the Monte Carlo returns; its policy class, :class:`baselines.policies.ZeroBaselinePolicy`,
+    then skips the critic in the rollouts (the same weights, actions and results as sb3's ``MlpPolicy``).
     """
     batch = env.num_envs * per_env
     zero = params["baseline"] == "zero"
     model = TRPO(
-        "MlpPolicy", env, n_steps=per_env, batch_size=closest_divisor(batch, params["batch_size"]),
+        ZeroBaselinePolicy if zero else "MlpPolicy", env, n_steps=per_env,
+        batch_size=closest_divisor(batch, params["batch_size"]),
         gamma=params["gamma"], gae_lambda=params["gae_lambda"], target_kl=params["target_kl"],
         learning_rate=params["learning_rate"], n_critic_updates=0 if zero else params["n_critic_updates"],
         cg_max_steps=params["cg_max_steps"], cg_damping=params["cg_damping"],

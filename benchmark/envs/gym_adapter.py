@@ -77,7 +77,7 @@ class CuttingEnv(gymnasium.Env):
 
     def _state(self) -> np.ndarray:
         # the clip is a no-op unless a backend leaves its own bounds (see suite.cutting.position_bounds)
-        return np.clip(state_vector(self.physics.observation), self._low, self._high).astype(np.float32)
+        return state_vector(self.physics.observation).clip(self._low, self._high).astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``seed`` reseeds the task's episode-seed stream (gymnasium semantics)."""

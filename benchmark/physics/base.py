@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import abc
 import collections
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,7 @@ def check_on_sheet(config: SheetConfig, x: float, y: float, what: str) -> None:
 
 def check_move(dx: float, dy: float, dz: float) -> None:
     """Raise InvalidInput for a non-finite pinch move."""
-    if not np.all(np.isfinite([dx, dy, dz])):
+    if not (math.isfinite(dx) and math.isfinite(dy) and math.isfinite(dz)):
         raise InvalidInput(f"non-finite pinch move ({dx!r}, {dy!r}, {dz!r}); valid: finite numbers")
 
 
@@ -175,7 +176,7 @@ class Backend(abc.ABC):
             return False
         move = np.array([dx, dy, dz], dtype=np.float64)
         total = self._displacement + move
-        if limited and np.linalg.norm(total) > self.config.max_pinch_displacement:
+        if limited and math.sqrt(total.dot(total)) > self.config.max_pinch_displacement:  # np.linalg.norm's sum
             return False
         self._translate_pinch(move)
         self._displacement = total

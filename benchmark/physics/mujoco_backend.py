@@ -32,6 +32,7 @@ decaying by ``config.damping``, until the next command.
 from __future__ import annotations
 
 import copy
+import math
 
 import mujoco
 import numpy as np
@@ -238,7 +239,7 @@ class MujocoBackend(Backend):
             self._scissors = None
             rgba[3] = 0.0  # lifted: not drawn
             return
-        if not (np.isfinite(x) and np.isfinite(y)):
+        if not (math.isfinite(x) and math.isfinite(y)):
             raise InvalidInput(f"non-finite scissors position ({x!r}, {y!r}); valid: finite numbers")
         self._scissors = (float(x), float(y))
         pos = self._positions()

@@ -9,6 +9,8 @@ settle updates are computed once per configuration when noise is off.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from benchmark.core.config import SheetConfig
@@ -60,9 +62,11 @@ class SpringBackend(Backend):
         self._rng = np.random.default_rng(seed)
         self._seed = seed
         self.order = None  # the reference order (variation "fixed")
+        self._ends = None
         if self.config.variation == "seeded":  # the 2017 set order: a permutation drawn from the episode seed
             order_rng = np.random.default_rng(None if seed is None else [ORDER_STREAM, seed])
             self.order = order_rng.permutation(self._spring_codes)
+            self._ends = spring_kernel.spring_ends(self.order, self.cols)
 
     def _settle_key(self):
         if self.order is None:
@@ -115,7 +119,7 @@ class SpringBackend(Backend):
         if x is None or y is None:
             self._scissors = None
             return
-        if not (np.isfinite(x) and np.isfinite(y)):
+        if not (math.isfinite(x) and math.isfinite(y)):
             raise InvalidInput(f"non-finite scissors position ({x!r}, {y!r}); valid: finite numbers")
         self._scissors = (float(x), float(y))
 
@@ -127,7 +131,7 @@ class SpringBackend(Backend):
         status = spring_kernel.step(
             self.pos, self.prev, self.fixed, self._free, self.alive, self.cut, self.own, self._rest,
             self._ints, self._floats, self._scissors is not None, cfg.cut_rule == "all", noise,
-            cfg.cut_pinned, cfg.pinned_velocity, self.order,
+            cfg.cut_pinned, cfg.pinned_velocity, self._ends,
         )  # fmt: skip
         self.updates += 1
         if status != spring_kernel.OK:

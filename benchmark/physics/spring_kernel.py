@@ -21,14 +21,15 @@ Seeded order (the default, ``SheetConfig.variation = "seeded"``). The 2017 code
 resolved its springs in the iteration order of a Python set, which differs from
 run to run, so identical runs scored differently. :func:`relax_ordered` resolves
 the springs in a given permutation instead (``order``: spring codes ``2 v + s``),
-which the backend draws from the episode seed: repeats differ as the 2017 runs
-did, and the same seed replays the same episode.
+which the backend draws from the episode seed (and turns into each spring's ends once,
+:func:`spring_ends`): repeats differ as the 2017 runs did, and the same seed replays the same episode.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 OK, NON_FINITE = 0, 1
@@ -71,34 +72,49 @@ def relax(pos, free, own, rest, rows, cols, passes, elasticity, tear_length):
 
 
 @njit(cache=True, fastmath={"contract"})
-def relax_ordered(pos, free, own, rest, order, cols, passes, elasticity, tear_length):
-    """As :func:`relax`, the springs resolved in the order of ``order`` (K,) int64 codes ``2 v + s``."""
+def relax_ordered(pos, free, own, rest, ends, passes, elasticity, tear_length):
+    """As :func:`relax`, the springs resolved in a given order: ``ends`` (3, K) int64 holds, per spring in that
+    order, its vertex ``a``, its other end ``b`` and its column ``s`` in ``own`` (:func:`spring_ends`).
+
+    ``pos`` (3 N,), ``own`` and ``rest`` (2 N,) are the flat views of the (N, 3) and (N, 2) arrays: the same
+    operations in the same order as the 2-D indexing, about 10 % faster.
+    """
     tear2 = tear_length * tear_length
     half_e = 0.5 * elasticity
     for _ in range(passes):
-        for code in order:
-            a = code >> 1
-            s = code & 1
-            if not own[a, s]:
+        for i in range(ends.shape[1]):
+            a = ends[0, i]
+            o = 2 * a + ends[2, i]
+            if not own[o]:
                 continue
-            b = a - cols + s * (cols - 1)
-            dx = pos[a, 0] - pos[b, 0]
-            dy = pos[a, 1] - pos[b, 1]
-            dz = pos[a, 2] - pos[b, 2]
+            b = ends[1, i]
+            a3 = 3 * a
+            b3 = 3 * b
+            dx = pos[a3] - pos[b3]
+            dy = pos[a3 + 1] - pos[b3 + 1]
+            dz = pos[a3 + 2] - pos[b3 + 2]
             length2 = dx * dx + dy * dy + dz * dz
             if length2 > tear2:
-                own[a, s] = False
+                own[o] = False
             elif length2 > 0.0:
                 length = math.sqrt(length2)
-                f = (rest[a, s] - length) / length * half_e
+                f = (rest[o] - length) / length * half_e
                 fa = f * free[a]
                 fb = f * free[b]
-                pos[a, 0] += dx * fa
-                pos[a, 1] += dy * fa
-                pos[a, 2] += dz * fa
-                pos[b, 0] -= dx * fb
-                pos[b, 1] -= dy * fb
-                pos[b, 2] -= dz * fb
+                pos[a3] += dx * fa
+                pos[a3 + 1] += dy * fa
+                pos[a3 + 2] += dz * fa
+                pos[b3] -= dx * fb
+                pos[b3 + 1] -= dy * fb
+                pos[b3 + 2] -= dz * fb
+
+
+def spring_ends(order, cols):
+    """(3, K) int64 [a, b, s] of spring codes ``order`` (K,) ``2 a + s``: ``b`` is a's upper (s = 0) or left
+    (s = 1) neighbour in a row-major mesh of ``cols`` columns."""
+    a = order >> 1
+    s = order & 1
+    return np.stack([a, a - cols + s * (cols - 1), s]).astype(np.int64)
 
 
 @njit(cache=True)
@@ -183,7 +199,7 @@ def _remove_and_perturb(pos, fixed, alive, own, noise):
 
 @njit(cache=True)
 def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_on, cut_all, noise,
-         cut_pinned=True, pinned_velocity=True, order=None):
+         cut_pinned=True, pinned_velocity=True, ends=None):
     """Advance the mesh by one update in place; return OK or NON_FINITE.
 
     Args:
@@ -197,14 +213,14 @@ def step(pos, prev, fixed, free, alive, cut, own, rest, ints, floats, scissors_o
         noise: (N, 3) float64 added to free alive vertices, or a (0, 3) array for none.
         cut_pinned: the scissors cut held vertices too (2017).
         pinned_velocity: held vertices keep their x, y velocity (2017).
-        order: (K,) int64 spring codes ``2 v + s`` in the order to resolve them, or None for the
-            reference (row by row) order.
+        ends: (3, K) int64 :func:`spring_ends` of the spring codes in the order to resolve them, or None for
+            the reference (row by row) order.
     """
     rows, cols, passes = ints[0], ints[1], ints[2]
-    if order is None:
+    if ends is None:
         relax(pos, free, own, rest, rows, cols, passes, floats[0], floats[1])
     else:
-        relax_ordered(pos, free, own, rest, order, cols, passes, floats[0], floats[1])
+        relax_ordered(pos.reshape(-1), free, own.reshape(-1), rest.reshape(-1), ends, passes, floats[0], floats[1])
     _walls(pos, fixed, floats[9:12], floats[12:15])
     _integrate(pos, prev, fixed, alive, cut, own, cols, floats[2], floats[3], floats[4], floats[5],
                scissors_on, floats[6], floats[7], floats[8], cut_all, cut_pinned, pinned_velocity)

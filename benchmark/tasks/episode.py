@@ -349,7 +349,7 @@ class Episode:
         if self.done:
             raise RuntimeError("episode is over: call reset()")
         action = np.asarray(action, dtype=float).reshape(-1)
-        if action.shape != (3,) or not np.all(np.isfinite(action)):
+        if action.shape != (3,) or not np.isfinite(action).all():
             raise InvalidInput(f"invalid action {action.tolist()!r}; valid: 3 finite numbers (dx, dy, dz)")
         # Every step commands the pinch, a zero move included: under the 2017 rule a command first stops
         # the drift of the previous one (docs/simulator.md, "Tensioning arm").

@@ -149,7 +149,7 @@ class CuttingSuiteTask(control.Task):
         lo, hi = self._obs_spec["fiducials"].minimum, self._obs_spec["fiducials"].maximum
         return collections.OrderedDict(
             time=np.array([obs.step / max(obs.n_steps, 1)]),
-            fiducials=np.clip(obs.fiducials, lo, hi),  # a no-op unless a backend breaks its own bounds
+            fiducials=obs.fiducials.clip(lo, hi),  # a no-op unless a backend breaks its own bounds
             pinch_displacement=np.array(obs.pinch_displacement, dtype=np.float64),
         )
 
@@ -195,6 +195,8 @@ def _check_point(point) -> tuple[float, float]:
 
 
 def _discrete_index(action, n: int) -> int:
+    if isinstance(action, (int, np.integer)) and not isinstance(action, bool) and 0 <= action < n:
+        return int(action)  # what a learner passes (an integer of its action array); the checks below are slower
     a = np.asarray(action)
     valid = f"valid: one integer 0..{n - 1} ({', '.join(DISCRETE_NAMES)})"
     if a.size != 1 or a.dtype.kind not in "iuf" or not np.isfinite(a).all():
