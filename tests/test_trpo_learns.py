@@ -86,40 +86,30 @@ def test_training_writes_nothing_to_the_temp_directory(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def _trained_state(policy_class, iterations: int = 3) -> dict:
-    """The weights after ``iterations`` of the 2017 settings on Reach, the value head zeroed as make_model does."""
-    from sb3_contrib import TRPO
-
-    params = trpo.load_hyperparams("default")
-    trpo.seed_everything(0)
-    n_envs, per_env = trpo.batch_layout(params, T)
-    model = trpo.make_model(DummyVecEnv([Reach for _ in range(n_envs)]), per_env, params, seed=0)
-    if policy_class is not None:  # the same model with another policy class, built from the same seed
+def _trained_state(monkeypatch, reference: bool, iterations: int = 3) -> dict:
+    """The weights after ``iterations`` of the 2017 settings on Reach, built by make_model; ``reference``: with
+    sb3's ``MlpPolicy`` in place of the zero-baseline policy class (everything else the same)."""
+    with monkeypatch.context() as patch:
+        if reference:
+            patch.setattr(trpo, "ZeroBaselinePolicy", "MlpPolicy")
+        params = trpo.load_hyperparams("default")
         trpo.seed_everything(0)
-        env = DummyVecEnv([Reach for _ in range(n_envs)])
-        model = TRPO(policy_class, env, n_steps=per_env, batch_size=model.batch_size, target_kl=model.target_kl,
-                     gamma=model.gamma, gae_lambda=model.gae_lambda, n_critic_updates=0, cg_max_steps=model.cg_max_steps,
-                     cg_damping=model.cg_damping, line_search_max_iter=model.line_search_max_iter,
-                     line_search_shrinking_factor=model.line_search_shrinking_factor,
-                     normalize_advantage=model.normalize_advantage, seed=0, device="cpu",
-                     policy_kwargs=trpo.policy_kwargs(params))
-        with torch.no_grad():
-            for param in model.policy.value_net.parameters():
-                param.zero_()
+        n_envs, per_env = trpo.batch_layout(params, T)
+        model = trpo.make_model(DummyVecEnv([Reach for _ in range(n_envs)]), per_env, params, seed=0)
     if iterations:
         trpo.learn(model, iterations * n_envs * per_env, zero_baseline=True)
     return model.policy.state_dict()
 
 
-def test_the_zero_baseline_policy_trains_exactly_as_sb3s_mlp_policy():
+def test_the_zero_baseline_policy_trains_exactly_as_sb3s_mlp_policy(monkeypatch):
     """The lean rollout of the zero-baseline runs (baselines.policies) changes no bit of the training."""
     from baselines.policies import ZeroBaselinePolicy
 
-    ours, reference = _trained_state(None), _trained_state("MlpPolicy")
+    ours, reference = _trained_state(monkeypatch, False), _trained_state(monkeypatch, True)
     assert type(trpo.make_model(DummyVecEnv([Reach]), 10, trpo.load_hyperparams("default"), 0).policy) \
         is ZeroBaselinePolicy
     assert ours.keys() == reference.keys()
     changed = [k for k in ours if not torch.equal(ours[k], reference[k])]
     assert changed == []
-    untrained = _trained_state(None, iterations=0)
+    untrained = _trained_state(monkeypatch, False, iterations=0)
     assert not torch.equal(ours["action_net.weight"], untrained["action_net.weight"])  # training moved the policy
