@@ -159,3 +159,36 @@ def test_a_re_pinch_over_cut_away_material_leaves_the_segment_unpinched():
     result = Episode(task, Cut()).run(TwoPinches(), seed=0)
     assert result.missed_pinches == 1 and [p[0] for p in result.pinch_points] == [0]
     assert np.isfinite(result.score)
+
+
+def test_a_first_pinch_over_no_material_cuts_as_no_tension():
+    """Under noise or gravity the settled sheet can move away from a pinch point chosen on the nominal one;
+    the arm then holds nothing (2017 rule), so the episode is the no-tension episode of the same seed,
+    with the missed pinch counted (it used to fail the whole unit)."""
+    from baselines.no_tension import NoTension
+    from benchmark.core.config import SheetConfig
+    from benchmark.core.contours import BUILTIN_CONTOURS
+    from benchmark.core.errors import NothingToPinch
+    from benchmark.physics.spring import SpringBackend
+    from benchmark.tasks.episode import Episode
+    from benchmark.tasks.segment_order import ordered_task
+
+    class Moved(SpringBackend):
+        def pinch(self, x, y):
+            raise NothingToPinch(f"pinch point ({x:g}, {y:g}) grabs no vertex of the sheet")
+
+    class Pinches:
+        def pinch_point(self, segment):
+            return (300.0, 300.0)
+
+        def act(self, _obs):
+            return np.array([1.0, 0.0, 0.0])
+
+    sheet = SheetConfig(noise_sigma=1.0)
+    task = ordered_task(BUILTIN_CONTOURS[5], sheet)
+    missed = Episode(task, Moved(sheet)).run(Pinches(), seed=3)
+    plain = Episode(task, SpringBackend(sheet)).run(NoTension(), seed=3)
+    assert task.n_segments == 2
+    assert missed.missed_pinches == 2  # each segment start asks for its point again, and misses again
+    assert missed.pinch_points == []
+    assert missed.score == plain.score and missed.symdiff == plain.symdiff

@@ -150,7 +150,7 @@ class EpisodeResult:
     updates: int
     refused_moves: int
     pinch_points: list = field(default_factory=list)
-    missed_pinches: int = 0  # re-pinches over material already cut away (those segments went unpinched)
+    missed_pinches: int = 0  # pinches that grabbed no material (those segments went unpinched)
     cut_path: np.ndarray | None = None
     state: object = None
 
@@ -290,7 +290,7 @@ class Episode:
         self.t = 0
         self.refused = 0
         self.pinch_points: list = []
-        self.missed_pinches = 0  # re-pinches over material already cut away (the segment went unpinched)
+        self.missed_pinches = 0  # pinches that grabbed no material (the segment went unpinched)
         self._pinch = None
         self._paths: dict[int, list] = {}
         self._remaining = np.concatenate([s.points for s in self.steps])
@@ -319,9 +319,10 @@ class Episode:
         if self._pinch is None or not np.array_equal(point, self._pinch):
             try:
                 self.backend.pinch(float(point[0]), float(point[1]))
-            except NothingToPinch:  # a re-pinch over material already cut away: this segment goes unpinched
-                if self.t == 0:
-                    raise  # the first pinch of an episode is over the settled sheet: a point that grabs nothing is wrong
+            except NothingToPinch:
+                # The point is on the sheet (checked) but over no material now: cut away before a re-pinch,
+                # or moved off by noise or gravity from where the point was chosen on the nominal sheet.
+                # The 2017 arm then holds nothing: this segment is cut unpinched, and counted.
                 self.backend.release()
                 self._pinch = None
                 self.missed_pinches += 1
