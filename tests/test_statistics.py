@@ -29,6 +29,16 @@ def test_a_contour_with_nothing_to_improve_has_no_improvement():
     assert summary.contours == 0 and np.isnan(summary.mean.value)
 
 
+def test_a_perfect_cut_whose_area_is_rounding_has_no_symdiff_improvement():
+    """A flat sheet (zero gravity) cuts perfectly: its symmetric difference is the rounding of the polygon
+    operations (1e-11 sim units^2), and a ratio over it has no scale (it gave -1e16 %)."""
+    rows = [{"shape": 1, "method": "no-tension", "seed": k, "score": -8.0, "symdiff": 1.1e-11, "status": "ok"}
+            for k in range(3)] + [{"shape": 1, "method": "drl", "seed": k, "score": -14.0, "symdiff": 1210.0,
+                                   "status": "ok"} for k in range(3)]
+    assert len(statistics.run_improvements(rows, 1, "drl", "symdiff")) == 0
+    np.testing.assert_allclose(statistics.run_improvements(rows, 1, "drl"), [-0.75] * 3)  # (-14 + 8) / 8
+
+
 def test_identical_runs_have_a_zero_width_interval():
     interval = statistics.contour_interval(np.full(10, 0.25))
     assert interval.value == interval.low == interval.high == 0.25

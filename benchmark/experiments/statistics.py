@@ -31,6 +31,10 @@ CONFIDENCE = 0.95
 RESAMPLES = 2000
 BOOTSTRAP_SEED = 20170529  # the intervals are deterministic: the same rows give the same CI
 METRICS = {"score": (+1, "improvement"), "symdiff": (-1, "improvement_symdiff")}
+# A no-tension mean at or below this is zero: nothing to improve on. The grid score is an integer;
+# a symmetric difference (sim units^2) this small is the rounding of the polygon operations of a
+# perfect cut (e.g. 1.1e-11 on the flat sheet of zero gravity), not an area.
+ZERO_BASELINE = {"score": 0.0, "symdiff": 1e-6}
 
 
 @dataclass(frozen=True)
@@ -62,13 +66,14 @@ def run_improvements(rows: list[dict], shape: int, method: str, metric: str = "s
     """The improvement of each scored run of ``method`` on ``shape`` (1-D float array; empty when undefined).
 
     Undefined when no-tension has no scored episode on the contour, its mean is 0 (nothing to improve
-    on, the ratio has no scale), or a run's test seed has no scored no-tension episode.
+    on, the ratio has no scale; :data:`ZERO_BASELINE`), or a run's test seed has no scored no-tension
+    episode.
     """
     sign = METRICS[metric][0]
     base = {r["seed"]: float(r[metric]) for r in rows
             if r["shape"] == shape and r["method"] == "no-tension" and r["status"] in SCORED}
     values = [v for v in base.values() if math.isfinite(v)]
-    if not values or np.mean(values) == 0:
+    if not values or abs(float(np.mean(values))) <= ZERO_BASELINE[metric]:
         return np.zeros(0)
     scale = abs(float(np.mean(values)))
     out = []
