@@ -9,7 +9,7 @@ the updates/s of every backend and the env steps/s of the gym environment
 on each; ``--baseline`` adds ``mujoco-baseline``, the MuJoCo backend under
 :data:`~benchmark.physics.mujoco_model.BASELINE_OPTIONS` (the settings before
 the 2-step scheme: 4 steps of 4 ms). Each repeat runs every variant back to
-back, so a loaded machine slows all of them alike; medians are reported.
+back, so a loaded machine slows all of them alike; medians, best repeats and per-repeat ratios are reported.
 
 ``python -m benchmark.perf --training drl [--shape 11] [--repeats 5]`` times the
 training loop: seconds per candidate training of a learned method at its
@@ -37,32 +37,49 @@ from benchmark.physics import BACKENDS, check_backend, make_backend
 ENV_TASK = "cut_11_diagonal"
 
 
-def measure_updates(backend, updates: int) -> float:
-    """Updates per second of a settled sheet with the scissors lowered in its centre."""
+def _start_updates(backend) -> None:
+    """A settled sheet with the scissors lowered in its centre, one update done (a first call may compile)."""
     cfg = backend.config
     backend.reset(0)
     backend.settle()
     centre = cfg.origin + 0.5 * cfg.span
     backend.set_scissors(centre, centre)
-    backend.update()  # first call may compile
+    backend.update()
+
+
+def _time_updates(backend, updates: int) -> float:
     start = time.perf_counter()
     for _ in range(updates):
         backend.update()
-    return updates / (time.perf_counter() - start)
+    return time.perf_counter() - start
 
 
-def measure_env_steps(env, steps: int, seed: int = 0) -> float:
-    """Env steps per second of seeded random actions, resets (a cached settle) included."""
+def measure_updates(backend, updates: int) -> float:
+    """Updates per second of a settled sheet with the scissors lowered in its centre."""
+    _start_updates(backend)
+    return updates / _time_updates(backend, updates)
+
+
+def _actions(env, steps: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    actions = rng.integers(env.action_space.n, size=steps) if hasattr(env.action_space, "n") else \
+    return rng.integers(env.action_space.n, size=steps) if hasattr(env.action_space, "n") else \
         rng.uniform(-1.0, 1.0, (steps, 2))
-    env.reset(seed=seed)
+
+
+def _time_env_steps(env, actions, seed: int = 0) -> float:
     start = time.perf_counter()
     for action in actions:
         _, _, terminated, _, _ = env.step(action)
         if terminated:
             env.reset(seed=seed)
-    return steps / (time.perf_counter() - start)
+    return time.perf_counter() - start
+
+
+def measure_env_steps(env, steps: int, seed: int = 0) -> float:
+    """Env steps per second of seeded random actions, resets (a cached settle) included."""
+    actions = _actions(env, steps, seed)
+    env.reset(seed=seed)
+    return steps / _time_env_steps(env, actions, seed)
 
 
 def _variant_backend(name: str, config):
@@ -103,18 +120,45 @@ def measure_training(method: str, backend: str, config, shape: int, candidates: 
     return times
 
 
-def compare_all(config, variants: list[str], repeats: int, updates: dict, env_steps: int) -> dict:
-    """{variant: (median updates/s, median env steps/s)}; every repeat times every variant back to back."""
+def compare_all(config, variants: list[str], repeats: int, updates: dict, env_steps: int, chunks: int = 10) -> dict:
+    """{variant: ([updates/s per repeat], [env steps/s per repeat])}.
+
+    Within a repeat the variants take turns in ``chunks`` short slices of their updates and env steps, so
+    that a machine changing speed (a shared VM does, by 2x within seconds) slows every variant alike and
+    the ratio of two variants within a repeat is not the machine's drift.
+    """
     backends = {v: _variant_backend(v, config) for v in variants}
     envs = {v: _variant_env(v, config) for v in variants}
     rates: dict = {v: ([], []) for v in variants}
     for k in range(repeats):
+        spent = {v: [0.0, 0.0] for v in variants}
+        actions = {}
         for v in variants:
-            rates[v][0].append(measure_updates(backends[v], updates[v]))
-            rates[v][1].append(measure_env_steps(envs[v], env_steps))
+            _start_updates(backends[v])
+            actions[v] = np.array_split(_actions(envs[v], env_steps), chunks)
+            envs[v].reset(seed=0)
+        for c in range(chunks):
+            for v in variants:
+                spent[v][0] += _time_updates(backends[v], updates[v] // chunks)
+                spent[v][1] += _time_env_steps(envs[v], actions[v][c])
+        for v in variants:
+            rates[v][0].append(updates[v] // chunks * chunks / spent[v][0])
+            rates[v][1].append(env_steps / spent[v][1])
             print(f"repeat {k} {v:>16}: {rates[v][0][-1]:8,.0f} updates/s {rates[v][1][-1]:8,.1f} env steps/s",
                   flush=True)
-    return {v: (statistics.median(u), statistics.median(e)) for v, (u, e) in rates.items()}
+    return rates
+
+
+def ratio_line(rates: dict, a: str, b: str) -> str:
+    """``a`` over ``b``: the ratio of the medians, of the best repeats (the least disturbed, as timeit advises
+    on a shared machine) and the median (range) of the per-repeat ratios."""
+    parts = []
+    for k, what in ((0, "updates/s"), (1, "env steps/s")):
+        per_repeat = [x / y for x, y in zip(rates[a][k], rates[b][k])]
+        parts.append(f"{statistics.median(rates[a][k]) / statistics.median(rates[b][k]):.2f}x {what} "
+                     f"(best repeats {max(rates[a][k]) / max(rates[b][k]):.2f}x; per repeat: median "
+                     f"{statistics.median(per_repeat):.2f}x, {min(per_repeat):.2f}-{max(per_repeat):.2f}x)")
+    return f"{a} / {b}: " + ", ".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,14 +186,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.all:
             variants = list(BACKENDS) + (["mujoco-baseline"] if args.baseline else [])
             counts = {v: args.updates or (2000 if v == "spring" else 200) for v in variants}
-            medians = compare_all(config, variants, args.repeats, counts, args.env_steps)
+            rates = compare_all(config, variants, args.repeats, counts, args.env_steps)
             print(f"\nmesh={config.rows}x{config.cols}, medians of {args.repeats} repeats, gym task {ENV_TASK}")
-            print(f"{'variant':>16} {'updates/s':>10} {'env steps/s':>12}")
-            for v, (ups, eps) in medians.items():
-                print(f"{v:>16} {ups:10,.0f} {eps:12,.1f}")
-            if "mujoco-baseline" in medians:
-                (u1, e1), (u0, e0) = medians["mujoco"], medians["mujoco-baseline"]
-                print(f"mujoco / mujoco-baseline: {u1 / u0:.2f}x updates/s, {e1 / e0:.2f}x env steps/s")
+            print(f"{'variant':>16} {'updates/s':>10} {'env steps/s':>12} {'best updates/s':>15} {'best env steps/s':>17}")
+            for v, (ups, eps) in rates.items():
+                print(f"{v:>16} {statistics.median(ups):10,.0f} {statistics.median(eps):12,.1f} {max(ups):15,.0f} "
+                      f"{max(eps):17,.1f}")
+            if "mujoco-baseline" in rates:
+                print(ratio_line(rates, "mujoco", "mujoco-baseline"))
             return 0
         backend = make_backend(args.backend, config)
         updates = args.updates or (2000 if args.backend == "spring" else 200)

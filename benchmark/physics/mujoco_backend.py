@@ -6,7 +6,7 @@ holding the grabbed vertices through connect equalities, Stokes drag of the
 medium for the 2017 sheet's quasi-static settling. Geometry in and out is in
 the sheet frame (sim units); metres exist only inside, through
 :data:`~benchmark.physics.mujoco_model.SCALE`. One :meth:`MujocoBackend.update`
-is ``MujocoOptions.substeps(config)`` MuJoCo steps covering ``config.dt``: 4 steps of 4 ms
+is ``MujocoOptions.substeps(config)`` MuJoCo steps covering ``config.dt``: 2 steps of 8 ms
 at the default dt = 0.016 s.
 
 Cutting: MuJoCo has no cut, so a cut removes edges: each removed edge is marked

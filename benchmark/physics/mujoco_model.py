@@ -48,7 +48,10 @@ class MujocoOptions:
     integrator: str = "implicitfast"  # the medium's drag is integrated implicitly
     solver: str = "CG"  # equality-only problem: CG is 3x cheaper than Newton's sparse factorisation here
     iterations: int = 100
-    tolerance: float = 1e-8
+    # CG stops when the relative cost improvement falls below this. 1e-6 rather than 1e-8: 22 instead of 33
+    # iterations per step while cutting and pulling, the sheet within 0.4 units of a 1e-10 solve over an
+    # episode, the same scores (models/gauze/README.md)
+    tolerance: float = 1e-6
     edge_timeconst: float | None = None  # solref of the springs; None: the stiffest allowed (2 x timestep)
     edge_solimp: tuple[float, ...] | None = None  # None: (d, d, 0.001), d calibrated per resolution (calibration.json)
     pinch_timeconst: float | None = None  # solref of the pinch connects; None: the stiffest allowed (2 x timestep)
@@ -88,9 +91,10 @@ class MujocoOptions:
 
 
 # The settings before the 2-step scheme and the per-resolution calibration (4 steps of 4 ms, springs solref
-# 15.8 ms with MuJoCo's default solimp, calibrated at 25 x 25 only): `python -m benchmark.perf --baseline`.
+# 15.8 ms with MuJoCo's default solimp, calibrated at 25 x 25 only; solver tolerance 1e-8):
+# `python -m benchmark.perf --baseline`.
 BASELINE_OPTIONS = MujocoOptions(max_timestep=0.004, edge_timeconst=0.0158, edge_solimp=DEFAULT_EDGE_SOLIMP,
-                                 pinch_timeconst=0.008, pinch_dampratio=1.0)
+                                 pinch_timeconst=0.008, pinch_dampratio=1.0, tolerance=1e-8)
 
 _CALIBRATION: dict | None = None
 
