@@ -8,7 +8,7 @@ the updates/s of every backend and the env steps/s of the gym environment
 (:class:`benchmark.envs.gym_adapter.CuttingEnv`, seeded random discrete actions)
 on each; ``--baseline`` adds ``mujoco-baseline``, the MuJoCo backend under
 :data:`~benchmark.physics.mujoco_model.BASELINE_OPTIONS` (the settings before
-the 2-step scheme: 4 steps of 4 ms). Each repeat runs every variant back to
+the 2-step scheme: 4 steps of 4 ms, solver tolerance 1e-8). Each repeat runs every variant back to
 back, so a loaded machine slows all of them alike; medians, best repeats and per-repeat ratios are reported.
 
 ``python -m benchmark.perf --training drl [--shape 11] [--repeats 5]`` times the
@@ -61,25 +61,20 @@ def measure_updates(backend, updates: int) -> float:
 
 
 def _actions(env, steps: int, seed: int = 0) -> np.ndarray:
+    """``steps`` seeded random actions of ``env``'s action space."""
     rng = np.random.default_rng(seed)
     return rng.integers(env.action_space.n, size=steps) if hasattr(env.action_space, "n") else \
         rng.uniform(-1.0, 1.0, (steps, 2))
 
 
 def _time_env_steps(env, actions, seed: int = 0) -> float:
+    """Seconds to take ``actions`` (seeded random ones), resets (a cached settle) included."""
     start = time.perf_counter()
     for action in actions:
         _, _, terminated, _, _ = env.step(action)
         if terminated:
             env.reset(seed=seed)
     return time.perf_counter() - start
-
-
-def measure_env_steps(env, steps: int, seed: int = 0) -> float:
-    """Env steps per second of seeded random actions, resets (a cached settle) included."""
-    actions = _actions(env, steps, seed)
-    env.reset(seed=seed)
-    return steps / _time_env_steps(env, actions, seed)
 
 
 def _variant_backend(name: str, config):
