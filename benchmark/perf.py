@@ -125,6 +125,7 @@ def compare_all(config, variants: list[str], repeats: int, updates: dict, env_st
     backends = {v: _variant_backend(v, config) for v in variants}
     envs = {v: _variant_env(v, config) for v in variants}
     rates: dict = {v: ([], []) for v in variants}
+    per_chunk = {v: max(1, updates[v] // chunks) for v in variants}  # at least one update per slice
     for k in range(repeats):
         spent = {v: [0.0, 0.0] for v in variants}
         actions = {}
@@ -134,10 +135,10 @@ def compare_all(config, variants: list[str], repeats: int, updates: dict, env_st
             envs[v].reset(seed=0)
         for c in range(chunks):
             for v in variants:
-                spent[v][0] += _time_updates(backends[v], updates[v] // chunks)
+                spent[v][0] += _time_updates(backends[v], per_chunk[v])
                 spent[v][1] += _time_env_steps(envs[v], actions[v][c])
         for v in variants:
-            rates[v][0].append(updates[v] // chunks * chunks / spent[v][0])
+            rates[v][0].append(per_chunk[v] * chunks / spent[v][0])
             rates[v][1].append(env_steps / spent[v][1])
             print(f"repeat {k} {v:>16}: {rates[v][0][-1]:8,.0f} updates/s {rates[v][1][-1]:8,.1f} env steps/s",
                   flush=True)
