@@ -188,6 +188,7 @@ class MDRL(ScriptedPolicy):
                        "combinations_tried": len(combos), "shortlisted": len(shortlist), "best_combination": list(combo),
                        "pinch_points": [list(p) for p in self.plan.points], "selection_score": final[combo]["score"],
                        "selection_seeds": seeds, "train_seed": self.train_seed,
+                       "train_s": round(sum(r["train_s"] for r in self.local_records), 2),  # when each was trained
                        "prepare_s": round(time.perf_counter() - began, 2)}
         self._chosen_local = combo[-1]
         if self.run_dir is not None:

@@ -45,6 +45,7 @@ RUN_CASES = [  # (extra argv, what the line must name)
     (["--seed", "-1"], "invalid --seed -1"),
     (["--episodes", "0"], "invalid --episodes 0"),
     (["--candidates", "-5"], "invalid --candidates -5"),
+    (["--learned-candidates", "0"], "invalid --learned-candidates 0"),
     (["--workers", "0"], "invalid --workers 0"),
     (["--methods", "fixed,fixed"], "'fixed' is given twice"),
     (["--methods", "bogus"], "unknown method 'bogus'"),

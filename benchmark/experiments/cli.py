@@ -25,6 +25,8 @@ from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, DEFAULT_TRAIN_SEEDS
 MAX_TRAIN_SEEDS = 100
 CONTINUOUS_ACTION = "continuous"  # baselines.continuous.ACTION: the rows' default
 CONTINUOUS_ACTIONS = ("continuous", "continuous-3d")
+MDRL_METHODS = ("mdrl", "mdrl-continuous", "mdrl-continuous-ppo")
+MDRL_FEW_CANDIDATES = 10  # baselines.mdrl.MDRL's few_candidates: per segment of a contour with more than 2
 CONTINUOUS_METHODS = ("drl-continuous", "mdrl-continuous", "drl-continuous-ppo", "mdrl-continuous-ppo")
 from benchmark.media.observers import MediaOptions
 from benchmark.media.render import CAMERAS, check_size
@@ -58,6 +60,9 @@ def add_study_args(parser: argparse.ArgumentParser, *, shapes_flag: str = "--sha
     parser.add_argument("--episodes", type=int, default=episodes, help="test episodes per shape and method")
     parser.add_argument("--seed", type=int, default=0, help="base seed: episode e uses seed + e")
     parser.add_argument("--candidates", type=int, default=30, help="candidate pinch points of fixed/analytic/drl")
+    parser.add_argument("--learned-candidates", type=int, default=None, metavar="N",
+                        help="candidate pinch points of the learned methods, each trained (default: --candidates); "
+                             "MDRL draws min(N, 10) per segment of a contour with more than 2 segments")
     parser.add_argument("--selection-episodes", type=int, default=DEFAULT_SELECTION_EPISODES,
                         help="episodes each candidate is judged on, seeds disjoint from the test seeds "
                              f"(default {DEFAULT_SELECTION_EPISODES})")
@@ -92,6 +97,7 @@ class StudyArgs:
     selection_episodes: int = DEFAULT_SELECTION_EPISODES
     train_seeds: int = DEFAULT_TRAIN_SEEDS
     continuous_action: str = CONTINUOUS_ACTION
+    learned_candidates: int | None = None  # candidates of the learned methods (None: as the scripted ones)
 
     def method_kwargs(self, method: str, candidates: int) -> dict:
         """The keyword arguments of a method's policy in a study unit (the run and training seeds aside)."""
@@ -99,7 +105,11 @@ class StudyArgs:
             return {}
         if method == "analytic":
             return {"pinch": list(self.analytic_pinch)}
+        if method in LEARNED_METHODS and self.learned_candidates is not None:
+            candidates = self.learned_candidates
         kwargs = {"n_candidates": candidates, "selection_episodes": self.selection_episodes}
+        if method in MDRL_METHODS and candidates < MDRL_FEW_CANDIDATES:
+            kwargs["few_candidates"] = candidates  # a budget below the paper's 10 per segment bounds those too
         if METHOD_ALGORITHMS.get(method) == "trpo" and self.hyperparams:
             kwargs["hyperparams"] = self.hyperparams
         if method in CONTINUOUS_METHODS and self.continuous_action != CONTINUOUS_ACTION:
@@ -149,6 +159,9 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
     shapes = parse_shapes(args.shapes, contours)
     selection = getattr(args, "selection_episodes", DEFAULT_SELECTION_EPISODES)
     train_seeds = getattr(args, "train_seeds", DEFAULT_TRAIN_SEEDS)
+    learned_candidates = getattr(args, "learned_candidates", None)
+    if learned_candidates is not None:
+        check_at_most("--learned-candidates", check_at_least("--learned-candidates", learned_candidates, 1), 1000)
     for name, value in (("--episodes", args.episodes), ("--workers", args.workers), ("--candidates", args.candidates),
                         ("--selection-episodes", selection), ("--train-seeds", train_seeds)):
         check_at_least(name, value, 1)
@@ -167,7 +180,7 @@ def resolve_study_args(args: argparse.Namespace) -> StudyArgs:
         hyperparams = str(Path(hyperparams).resolve())
     return StudyArgs(methods, contours, shapes, parse_point(getattr(args, "analytic_pinch", "300,300"),
                                                             "--analytic-pinch"), hyperparams, selection, train_seeds,
-                     continuous_action)
+                     continuous_action, learned_candidates)
 
 
 def check_policies_from(folder: str | None) -> Path | None:

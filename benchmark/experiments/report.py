@@ -69,10 +69,13 @@ def pm(mean: float, std: float, digits: int = 1) -> str:
 
 
 def timing_line(units: list[dict], methods: list[str], workers: int) -> str:
-    """Compute time per method: the sum of its units' wall times (preparation, training and tests)."""
-    total = {m: sum(u["wall_s"] for u in units if u["method"] == m) for m in methods}
+    """Compute time per method: the sum of its units' wall times (preparation and tests) and of their candidates'
+    training times (``policy["train_s"]``: candidates train as jobs of their own, timed when each was trained)."""
+    total = {m: sum(u["wall_s"] + float((u.get("policy") or {}).get("train_s", 0.0)) for u in units
+                    if u["method"] == m) for m in methods}
     parts = ", ".join(f"{m} {total[m] / 60:.1f} min" for m in methods)
-    return (f"Compute time per method (sum over its units, measured when each unit ran): {parts}; "
+    return (f"Compute time per method (sum over its units and their candidates' trainings, measured when each ran): "
+            f"{parts}; "
             f"with {workers} worker process(es) the wall time is about the sum / {workers}.")
 
 
