@@ -49,3 +49,19 @@ def test_a_folder_made_before_the_protocol_is_labelled(results, tmp_path):
     (old / "mujoco" / "config.json").write_text(json.dumps(config))
     assert report_main(["--results", str(old)]) == 0
     assert "**Made before the evaluation protocol**" in (old / "README.md").read_text()
+
+
+def test_the_claims_are_held_again_on_both_backends_at_the_mujoco_budget(results, tmp_path):
+    """Two folders of the same rows give the same verdict in both columns (the check reads nothing else)."""
+    import shutil
+
+    root = tmp_path / "results"
+    for name in ("table1", "spring-1-candidate", "mujoco"):
+        shutil.copytree(results / "table1", root / name)
+    assert report_main(["--results", str(root)]) == 0
+    text = (root / "README.md").read_text()
+    section = text.split("### The same claims at the `mujoco` table's training budget", 1)[1]
+    row = next(line for line in section.splitlines() if line.startswith("| analytic is the worst method |"))
+    spring_cell, mujoco_cell = row.split(" | ")[1:3]
+    assert spring_cell == mujoco_cell.rstrip(" |")
+    assert "not measured" in section  # no robustness study beside these folders

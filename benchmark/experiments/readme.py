@@ -13,6 +13,7 @@ import json
 import math
 from pathlib import Path
 
+from baselines.registry import LEARNED_METHODS
 from benchmark.core.atomic_io import write_bytes_atomic
 from benchmark.core.errors import InvalidInput
 from benchmark.core.provenance import git_commit
@@ -21,10 +22,14 @@ from . import claims, report, variants
 
 MAX_BYTES = 64 * 2**20  # a results file larger than this is not one of ours
 TABLE1_FOLDERS = [("table1", "Table 1, `spring` backend"), ("mujoco", "Table 1, `mujoco` backend"),
+                  ("spring-1-candidate", "Table 1, `spring` backend, with the `mujoco` table's training budget"),
                   ("spring", "The default run (README command 1), `spring` backend")]
 STUDY_FOLDERS = [("robustness/noise", "Robustness to process noise (the seed paper's Fig. 5)"),
                  ("robustness/gravity", "Robustness to gravity (the seed paper's Fig. 6)"),
-                 ("robustness/resolution", "Robustness to mesh resolution")]
+                 ("robustness/resolution", "Robustness to mesh resolution"),
+                 ("robustness-mujoco/noise", "Robustness to process noise, `mujoco` backend"),
+                 ("robustness-mujoco/gravity", "Robustness to gravity, `mujoco` backend"),
+                 ("robustness-mujoco/resolution", "Robustness to mesh resolution, `mujoco` backend")]
 NUMERIC = {"shape": int, "seed": int, "train_seed": int, "episode": int, "score": float, "symdiff": float,
            "value": float}
 
@@ -83,18 +88,31 @@ def provenance(config: dict) -> str:
     names = ("python", "numpy", "numba", "mujoco", "torch", "stable_baselines3", "sb3_contrib")
     shown = ", ".join(f"{n} {versions[n]}" for n in names if versions.get(n))
     units = config.get("units") or []
-    compute = sum(float(u.get("wall_s", 0.0)) for u in units) / 60
+    compute = sum(float(u.get("wall_s", 0.0)) + _train_s(u) for u in units) / 60
+    untimed = sum(1 for u in units if u.get("method") in LEARNED_METHODS and "train_s" not in (u.get("policy") or {}))
     commits = sorted({u.get("git_commit") for u in units if u.get("git_commit")})
     wall_text = wall_time(config)
+    args = config.get("args") or {}
+    budget = "" if args.get("learned_candidates") is None else (
+        f" Training budget: **{args['learned_candidates']} candidate pinch point(s)** per learned unit and training "
+        f"seed (`--learned-candidates`; the paper's 30, which the scripted fixed keeps: {args.get('candidates')}).")
     stale = "" if "seeds" in config else (
         " **Made before the evaluation protocol** (no test, selection or training seeds recorded: its episodes "
         "predate the seeded run-to-run variation and its choices were made on its test episodes); rerun its "
         "command to regenerate it.")
     return (f"Command: `{config.get('command', '?')}`. {wall_text} "
             f"(workers: {config.get('args', {}).get('workers', '?')}); "
-            f"compute summed over its {len(units)} units (preparation and test episodes; a learned method's "
-            f"candidate trainings are jobs of their own, not in this sum): {compute:.1f} min. Written at commit `{config.get('git_commit')}`; units computed at "
-            f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{stale}")
+            f"compute summed over its {len(units)} units (preparation, test episodes and the candidates' "
+            f"trainings): {compute:.1f} min"
+            + (f" ({untimed} learned units were computed before their trainings' time was recorded: those trainings "
+               "are not in this sum)" if untimed else "")
+            + f". Written at commit `{config.get('git_commit')}`; units computed at "
+            f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{budget}{stale}")
+
+
+def _train_s(unit: dict) -> float:
+    """Seconds the unit's candidates trained (their own jobs, not in the unit's wall time); 0 when not recorded."""
+    return float((unit.get("policy") or {}).get("train_s", 0.0))
 
 
 def aggregate_table(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str]:
@@ -192,12 +210,15 @@ def build(results: Path) -> str:
              "(improvement, confidence intervals), `docs/methods.md` (the methods and what they choose on "
              "selection episodes).", ""]
     table1 = noise = gravity = None
+    tables: dict[str, tuple] = {}  # folder -> (rows, shapes, methods), for the claims at the mujoco budget
+    studies: dict[str, list[dict]] = {}
     for name, title in TABLE1_FOLDERS:
         folder = results / name
         if not (folder / "results.csv").is_file():
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
         shapes, methods = config.get("shapes", []), config.get("methods", [])
+        tables[name] = (rows, shapes, methods)
         if name == "table1":
             table1 = (rows, shapes, methods)
         lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
@@ -218,10 +239,9 @@ def build(results: Path) -> str:
         if not (folder / "results.csv").is_file():
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
-        if name.endswith("noise"):
-            noise = rows
-        elif name.endswith("gravity"):
-            gravity = rows
+        studies[name] = rows
+        noise = studies.get("robustness/noise")  # the spring studies: the main claims table's
+        gravity = studies.get("robustness/gravity")
         lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
                   f"Table: [`{name}/table.md`]({name}/table.md).", "", f"![{name}]({name}/robustness.png)", ""]
     if (results / "compare" / "compare.md").is_file():
@@ -243,7 +263,26 @@ def build(results: Path) -> str:
               f"holds when the CI of the mean meets the claim +/- {100 * claims.LEVEL_BAND:.0f} points. The 2017 "
               "figures were measured on the 2017 contours, this suite's on its own 17.", "",
               *_claim_rows(claims_for(table1, noise, gravity)), ""]
+    lines += budget_claims(tables, studies)
     return "\n".join(lines)
+
+
+def budget_claims(tables: dict[str, tuple], studies: dict[str, list[dict]]) -> list[str]:
+    """The claims again on the two tables of the same training budget (``spring-1-candidate/`` and ``mujoco/``,
+    the mujoco robustness studies beside the latter): does a verdict survive the change of physics?"""
+    if not {"spring-1-candidate", "mujoco"} <= set(tables):
+        return []
+    spring = claims_for(tables["spring-1-candidate"], None, None)
+    mujoco = claims_for(tables["mujoco"], studies.get("robustness-mujoco/noise"),
+                        studies.get("robustness-mujoco/gravity"))
+    lines = ["### The same claims at the `mujoco` table's training budget, on both backends", "",
+             "`spring-1-candidate/` and `mujoco/` train the learned methods with the same budget; the robustness "
+             "claims on `mujoco` use `robustness-mujoco/` (no spring robustness study at this budget). A verdict "
+             "that differs between the columns depends on the physics.", "",
+             "| claim | `spring`, same budget | `mujoco` |", "|---|---|---|"]
+    for a, b in zip(spring, mujoco):
+        lines.append(f"| {a.claim} | **{a.verdict}**: {a.figures} | **{b.verdict}**: {b.figures} |")
+    return lines + [""]
 
 
 def write_report(results: Path) -> Path:
