@@ -58,6 +58,9 @@ def test_the_claims_are_held_again_on_both_backends_at_the_mujoco_budget(results
     root = tmp_path / "results"
     for name in ("table1", "spring-1-candidate", "mujoco"):
         shutil.copytree(results / "table1", root / name)
+    (root / "transfer").mkdir()  # a transfer section before the claims must not hide them
+    shutil.copy(results / "table1" / "config.json", root / "transfer" / "config.json")
+    (root / "transfer" / "transfer.md").write_text("# Transfer\n\n## Prepared on `spring`\n\n| method |\n")
     assert report_main(["--results", str(root)]) == 0
     text = (root / "README.md").read_text()
     section = text.split("### The same claims at the `mujoco` table's training budget", 1)[1]

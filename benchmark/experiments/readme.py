@@ -102,8 +102,8 @@ def provenance(config: dict) -> str:
         "command to regenerate it.")
     return (f"Command: `{config.get('command', '?')}`. {wall_text} "
             f"(workers: {config.get('args', {}).get('workers', '?')}); "
-            f"compute summed over its {len(units)} units (preparation, test episodes and the candidates' "
-            f"trainings): {compute:.1f} min"
+            f"compute summed over its {len(units)} units (preparation, test episodes and the training time "
+            f"each candidate's checkpoint records, also a checkpoint copied with --policies-from): {compute:.1f} min"
             + (f" ({untimed} learned units were computed before their trainings' time was recorded: those trainings "
                "are not in this sum)" if untimed else "")
             + f". Written at commit `{config.get('git_commit')}`; units computed at "
@@ -210,7 +210,7 @@ def build(results: Path) -> str:
              "(improvement, confidence intervals), `docs/methods.md` (the methods and what they choose on "
              "selection episodes).", ""]
     table1 = noise = gravity = None
-    tables: dict[str, tuple] = {}  # folder -> (rows, shapes, methods), for the claims at the mujoco budget
+    by_folder: dict[str, tuple] = {}  # folder -> (rows, shapes, methods), for the claims at the mujoco budget
     studies: dict[str, list[dict]] = {}
     for name, title in TABLE1_FOLDERS:
         folder = results / name
@@ -218,7 +218,7 @@ def build(results: Path) -> str:
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
         shapes, methods = config.get("shapes", []), config.get("methods", [])
-        tables[name] = (rows, shapes, methods)
+        by_folder[name] = (rows, shapes, methods)
         if name == "table1":
             table1 = (rows, shapes, methods)
         lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
@@ -263,7 +263,7 @@ def build(results: Path) -> str:
               f"holds when the CI of the mean meets the claim +/- {100 * claims.LEVEL_BAND:.0f} points. The 2017 "
               "figures were measured on the 2017 contours, this suite's on its own 17.", "",
               *_claim_rows(claims_for(table1, noise, gravity)), ""]
-    lines += budget_claims(tables, studies)
+    lines += budget_claims(by_folder, studies)
     return "\n".join(lines)
 
 
