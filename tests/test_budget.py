@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from benchmark.core.contours import BUILTIN_CONTOURS
-from benchmark.experiments.cli import StudyArgs
+from benchmark.experiments.cli import MDRL_FEW_CANDIDATES, MDRL_METHODS, StudyArgs
 from benchmark.experiments.report import timing_line
 
 
@@ -36,3 +36,15 @@ def test_the_compute_time_counts_the_candidates_trainings():
              {"method": "drl", "wall_s": 30.0, "policy": {"train_s": 90.0}}]
     line = timing_line(units, ["no-tension", "drl"], workers=2)
     assert "no-tension 1.0 min" in line and "drl 4.0 min" in line  # (30 + 90) * 2 s = 4 min
+
+
+def test_the_budget_knows_every_mdrl_row_and_mdrls_default():
+    """The command line copies MDRL's default rather than importing torch with it: the copy must not drift."""
+    import inspect
+
+    from baselines.mdrl import MDRL
+    from baselines.registry import make_policy
+
+    assert inspect.signature(MDRL).parameters["few_candidates"].default == MDRL_FEW_CANDIDATES
+    assert set(MDRL_METHODS) == {"mdrl", "mdrl-continuous", "mdrl-continuous-ppo"}
+    assert all(isinstance(make_policy(m), MDRL) for m in MDRL_METHODS)

@@ -25,8 +25,8 @@ from benchmark.core.seeds import DEFAULT_SELECTION_EPISODES, DEFAULT_TRAIN_SEEDS
 MAX_TRAIN_SEEDS = 100
 CONTINUOUS_ACTION = "continuous"  # baselines.continuous.ACTION: the rows' default
 CONTINUOUS_ACTIONS = ("continuous", "continuous-3d")
-MDRL_METHODS = ("mdrl", "mdrl-continuous", "mdrl-continuous-ppo")
-MDRL_FEW_CANDIDATES = 10  # baselines.mdrl.MDRL's few_candidates: per segment of a contour with more than 2
+MDRL_METHODS = tuple(m for m in LEARNED_METHODS if m.startswith("mdrl"))
+MDRL_FEW_CANDIDATES = 10  # baselines.mdrl.MDRL's default few_candidates (not imported: it pulls in torch)
 CONTINUOUS_METHODS = ("drl-continuous", "mdrl-continuous", "drl-continuous-ppo", "mdrl-continuous-ppo")
 from benchmark.media.observers import MediaOptions
 from benchmark.media.render import CAMERAS, check_size

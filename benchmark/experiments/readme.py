@@ -88,7 +88,7 @@ def provenance(config: dict) -> str:
     names = ("python", "numpy", "numba", "mujoco", "torch", "stable_baselines3", "sb3_contrib")
     shown = ", ".join(f"{n} {versions[n]}" for n in names if versions.get(n))
     units = config.get("units") or []
-    compute = sum(float(u.get("wall_s", 0.0)) + _train_s(u) for u in units) / 60
+    compute = sum(float(u.get("wall_s", 0.0)) + report.unit_train_s(u) for u in units) / 60
     untimed = sum(1 for u in units if u.get("method") in LEARNED_METHODS and "train_s" not in (u.get("policy") or {}))
     commits = sorted({u.get("git_commit") for u in units if u.get("git_commit")})
     wall_text = wall_time(config)
@@ -108,11 +108,6 @@ def provenance(config: dict) -> str:
                "are not in this sum)" if untimed else "")
             + f". Written at commit `{config.get('git_commit')}`; units computed at "
             f"{', '.join(f'`{c}`' for c in commits) or 'n/a'}. Versions: {shown}.{budget}{stale}")
-
-
-def _train_s(unit: dict) -> float:
-    """Seconds the unit's candidates trained (their own jobs, not in the unit's wall time); 0 when not recorded."""
-    return float((unit.get("policy") or {}).get("train_s", 0.0))
 
 
 def aggregate_table(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str]:
@@ -209,7 +204,7 @@ def build(results: Path) -> str:
              "the seeds, the versions and the commit of each unit. How a number is made: `docs/metrics.md` "
              "(improvement, confidence intervals), `docs/methods.md` (the methods and what they choose on "
              "selection episodes).", ""]
-    table1 = noise = gravity = None
+    table1 = None
     by_folder: dict[str, tuple] = {}  # folder -> (rows, shapes, methods), for the claims at the mujoco budget
     studies: dict[str, list[dict]] = {}
     for name, title in TABLE1_FOLDERS:
@@ -240,10 +235,9 @@ def build(results: Path) -> str:
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
         studies[name] = rows
-        noise = studies.get("robustness/noise")  # the spring studies: the main claims table's
-        gravity = studies.get("robustness/gravity")
         lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
                   f"Table: [`{name}/table.md`]({name}/table.md).", "", f"![{name}]({name}/robustness.png)", ""]
+    noise, gravity = studies.get("robustness/noise"), studies.get("robustness/gravity")  # spring: the main claims
     if (results / "compare" / "compare.md").is_file():
         config = read_config(results / "compare")
         lines += ["## The two backends compared (`compare/`)", "", provenance(config), "",

@@ -68,11 +68,16 @@ def pm(mean: float, std: float, digits: int = 1) -> str:
     return "n/a" if not math.isfinite(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
+def unit_train_s(unit: dict) -> float:
+    """Seconds a unit's candidates trained, as their checkpoints record (``policy["train_s"]``; 0 when not
+    recorded): candidates train as jobs of their own, outside the unit's wall time."""
+    return float((unit.get("policy") or {}).get("train_s", 0.0))
+
+
 def timing_line(units: list[dict], methods: list[str], workers: int) -> str:
     """Compute time per method: the sum of its units' wall times (preparation and tests) and of their candidates'
-    training times (``policy["train_s"]``: candidates train as jobs of their own, timed when each was trained)."""
-    total = {m: sum(u["wall_s"] + float((u.get("policy") or {}).get("train_s", 0.0)) for u in units
-                    if u["method"] == m) for m in methods}
+    training times (:func:`unit_train_s`)."""
+    total = {m: sum(u["wall_s"] + unit_train_s(u) for u in units if u["method"] == m) for m in methods}
     parts = ", ".join(f"{m} {total[m] / 60:.1f} min" for m in methods)
     return (f"Compute time per method (sum over its units and their candidates' trainings, measured when each ran): "
             f"{parts}; "
