@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import zipfile
 
@@ -226,7 +227,9 @@ def test_study_cli_runs_drl_with_the_default_hyperparams(tmp_path):
 
     args = ["--backend", "spring", "--shapes", str(SHAPE), "--methods", "drl", "--episodes", "2", "--candidates", "1",
             "--train-seeds", "1", "--no-progress", "--out", str(tmp_path)]
-    assert main(args) == 0
+    (tmp_path / "learning_curves.csv").write_text("shape\n")  # as an earlier version wrote the curves
+    assert main(args + ["--overwrite"]) == 0
+    assert not (tmp_path / "learning_curves.csv").exists()  # replaced by the compressed file below
     config = json.loads((tmp_path / "config.json").read_text())
     [unit] = [u for u in config["units"] if u["method"] == "drl"]
     assert unit["policy"]["n_candidates"] == 1 and unit["policy"]["checkpoint"].endswith("best.zip")
@@ -234,7 +237,7 @@ def test_study_cli_runs_drl_with_the_default_hyperparams(tmp_path):
     saved = json.loads(policy_config.read_text())
     assert saved["hyperparams"]["iterations"] == 20 and saved["command"].startswith("python ")  # this process
     assert "drl" in (tmp_path / "table.md").read_text()
-    with open(tmp_path / "learning_curves.csv") as handle:  # one row per TRPO iteration of the one candidate
+    with gzip.open(tmp_path / "learning_curves.csv.gz", "rt") as handle:  # one row per TRPO iteration of the one candidate
         curve = list(csv.DictReader(handle))
     assert [int(r["iteration"]) for r in curve] == list(range(1, 21)) and {r["chosen"] for r in curve} == {"1"}
     assert (tmp_path / "learning_curves.png").stat().st_size > 0

@@ -68,3 +68,30 @@ def test_the_claims_are_held_again_on_both_backends_at_the_mujoco_budget(results
     spring_cell, mujoco_cell = row.split(" | ")[1:3]
     assert spring_cell == mujoco_cell.rstrip(" |")
     assert "not measured" in section  # no robustness study beside these folders
+
+
+def test_the_open_question_table_shows_no_difference_between_identical_rows(results, tmp_path):
+    """A continuous row that is a copy of its discrete counterpart differs from it by exactly 0 points on
+    average (each method's runs are resampled on their own, so the CI has a width but must hold 0)."""
+    import csv
+    import shutil
+
+    root = tmp_path / "results"
+    shutil.copytree(results / "table1", root / "spring-1-candidate")
+    path = root / "spring-1-candidate" / "results.csv"
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    copies = [{**r, "method": name} for r in rows if r["method"] == "fixed" for name in ("drl", "drl-continuous")]
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows + copies)
+    config = json.loads((root / "spring-1-candidate" / "config.json").read_text())
+    config["methods"] += ["drl", "drl-continuous"]
+    (root / "spring-1-candidate" / "config.json").write_text(json.dumps(config))
+    assert report_main(["--results", str(root)]) == 0
+    section = (root / "README.md").read_text().split("## The seed paper's open question", 1)[1]
+    row = next(line for line in section.splitlines() if "| drl-continuous | drl |" in line)
+    cells = [c.strip() for c in row.split("|")]
+    assert cells[5].startswith("+0.0 [") and cells[6:8] == ["0 / 0 of 2", "**no difference shown**"]
+    assert (root / "open_question.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the figure it links

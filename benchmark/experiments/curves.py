@@ -11,6 +11,8 @@ import numpy as np
 
 from benchmark.core.atomic_io import figure_bytes
 
+CURVES_FILE = "learning_curves.csv.gz"  # gzip: every candidate's curve is 3-4 MB of CSV for a 30-candidate table
+LEGACY_CURVES_FILE = "learning_curves.csv"  # what earlier versions wrote uncompressed: replaced when rewritten
 CURVE_COLUMNS = ["shape", "method", "train_seed", "segment", "candidate", "pinch_x", "pinch_y", "chosen", "iteration",
                  "mean_return"]
 

@@ -18,7 +18,8 @@ from benchmark.core.atomic_io import write_bytes_atomic
 from benchmark.core.errors import InvalidInput
 from benchmark.core.provenance import git_commit
 
-from . import claims, report, variants
+from . import added_rows, claims, report, variants
+from .curves import CURVES_FILE, LEGACY_CURVES_FILE
 
 MAX_BYTES = 64 * 2**20  # a results file larger than this is not one of ours
 TABLE1_FOLDERS = [("table1", "Table 1, `spring` backend"), ("mujoco", "Table 1, `mujoco` backend"),
@@ -30,6 +31,7 @@ STUDY_FOLDERS = [("robustness/noise", "Robustness to process noise (the seed pap
                  ("robustness-mujoco/noise", "Robustness to process noise, `mujoco` backend"),
                  ("robustness-mujoco/gravity", "Robustness to gravity, `mujoco` backend"),
                  ("robustness-mujoco/resolution", "Robustness to mesh resolution, `mujoco` backend")]
+BUDGETS = {"table1": 2 * 3600}  # seconds: the protocol's budget for a spring Table 1 on 2 cores
 NUMERIC = {"shape": int, "seed": int, "train_seed": int, "episode": int, "score": float, "symdiff": float,
            "value": float}
 
@@ -159,6 +161,51 @@ def claims_for(table1: tuple[list[dict], list[int], list[str]] | None, noise: li
     return out
 
 
+ADDED = added_rows.ADDED_FOLDERS
+
+
+def added_section(results: Path, name: str, config: dict, rows: list[dict]) -> tuple[list[dict], list[str], list[str]]:
+    """The rows of ``ADDED[name]`` joined to the table ``name`` (:mod:`benchmark.experiments.added_rows`): the
+    table's rows and methods with the added ones, and the report lines that say where they came from, what
+    they cost per contour and whether they fit the Table 1 budget; the table alone when the protocols differ."""
+    added = ADDED[name]
+    added_config = read_config(results / added)
+    merged = added_rows.merge((config, rows), (added_config, read_rows(results / added / "results.csv")))
+    head = f"**Rows added from `{added}/`**"
+    if merged.refused:
+        return rows, merged.methods, [f"{head}: not joined to this table, because {merged.refused}.", ""]
+    lines = [f"{head} ({', '.join(merged.added)}), computed later by a command of their own with this table's "
+             "protocol (every setting equal, and the no-tension episodes identical, contour by contour and seed by "
+             "seed; their improvements are paired with the same no-tension runs as the rows above). "
+             + provenance(added_config), ""]
+    units = (config.get("units") or []) + (added_config.get("units") or [])
+    costs = []
+    for m in merged.added:
+        mine = added_rows.compute_per_contour(units, m)
+        counterpart = {v: c for v, c, _ in variants.PAIRS}.get(m)
+        costs.append(f"{m} {mine:.1f} min" if mine is not None else f"{m} not recorded")
+        if counterpart in merged.methods:
+            theirs = added_rows.compute_per_contour(units, counterpart)
+            costs[-1] += (f" ({counterpart}: {theirs:.1f} min)" if theirs is not None else
+                          f" ({counterpart}: not recorded, its units predate the training-time record)")
+    scratch, budget_s = added_config.get("wall_s_from_scratch"), BUDGETS.get(name)
+    if scratch is not None and budget_s is None:
+        budget = (f" The added rows took **{float(scratch) / 60:.1f} min** of wall time from scratch on "
+                  f"{(added_config.get('args') or {}).get('workers', '?')} workers.")
+    elif scratch is not None:
+        over = float(scratch) - budget_s
+        fits = ("within" if over <= 0 else f"over by {over / 60:.1f} min") + f" the {budget_s / 3600:.0f}-hour budget"
+        both = config.get("wall_s_from_scratch")
+        together = (f"; with the table's own rows ({float(both) / 60:.1f} min), all of them take "
+                    f"{(float(both) + float(scratch)) / 60:.1f} min" if both is not None else "")
+        budget = (f" The added rows took **{float(scratch) / 60:.1f} min** of wall time from scratch on "
+                  f"{(added_config.get('args') or {}).get('workers', '?')} workers: {fits} of a Table 1{together}.")
+    else:
+        budget = " No from-scratch wall time is recorded for the added rows."
+    lines += [f"Compute per contour, units and their candidates' trainings: {'; '.join(costs)}.{budget}", ""]
+    return merged.rows, merged.methods, lines
+
+
 ACTION_FOLDERS = ("continuous-action/continuous", "continuous-action/continuous-3d")
 
 
@@ -194,8 +241,9 @@ def action_choice(results: Path) -> list[str]:
     return lines
 
 
-def build(results: Path) -> str:
-    """The report's markdown for the folders found under ``results``."""
+def build(results: Path, figures: dict[str, bytes] | None = None) -> str:
+    """The report's markdown for the folders found under ``results``; the figures it links that it draws
+    itself go into ``figures`` (file name under ``results`` -> PNG bytes) when given."""
     commit = git_commit()
     lines = ["# Results: the report of this suite's study", "",
              "Written by `python -m benchmark.report` from the results folders below (every number is read from "
@@ -213,21 +261,28 @@ def build(results: Path) -> str:
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
         shapes, methods = config.get("shapes", []), config.get("methods", [])
+        added_lines, added_folder = [], ADDED.get(name)
+        if added_folder and (results / added_folder / "results.csv").is_file():
+            rows, methods, added_lines = added_section(results, name, config, rows)
         by_folder[name] = (rows, shapes, methods)
         if name == "table1":
             table1 = (rows, shapes, methods)
-        lines += [f"## {title} (`{name}/`)", "", provenance(config), "",
+        lines += [f"## {title} (`{name}/`)", "", provenance(config), "", *added_lines,
                   *aggregate_table(rows, shapes, methods), "",
                   f"Per contour: [`{name}/table.md`]({name}/table.md). Improvement per contour with 95 % CIs, the "
                   "last group the mean over contours:", "", f"![improvement]({name}/improvement.png)", ""]
+        if added_lines:
+            lines += [f"The added rows per contour: [`{added_folder}/table.md`]({added_folder}/table.md).", "",
+                      f"![improvement]({added_folder}/improvement.png)", ""]
         variant_lines = variants.section(rows, shapes, methods)
         if variant_lines:
             lines += ["### Beyond the paper: arbitrary-direction tensioning and a second algorithm", "",
                       "Each variant against its counterpart on the same contours and test seeds "
                       "(`benchmark/experiments/variants.py`):", "", *variant_lines, ""]
         if (folder / "learning_curves.png").is_file():
+            data = next((f for f in (CURVES_FILE, LEGACY_CURVES_FILE) if (folder / f).is_file()), CURVES_FILE)
             lines += ["Learning curves of the chosen policies (every trained candidate's curve: "
-                      f"[`{name}/learning_curves.csv`]({name}/learning_curves.csv)):", "",
+                      f"[`{name}/{data}`]({name}/{data})):", "",
                       f"![learning curves]({name}/learning_curves.png)", ""]
     for name, title in STUDY_FOLDERS:
         folder = results / name
@@ -258,6 +313,10 @@ def build(results: Path) -> str:
               "figures were measured on the 2017 contours, this suite's on its own 17.", "",
               *_claim_rows(claims_for(table1, noise, gravity)), ""]
     lines += budget_claims(by_folder, studies)
+    question, figure = variants.open_question(by_folder, dict(TABLE1_FOLDERS))
+    lines += question
+    if figure is not None and figures is not None:
+        figures[variants.FIGURE] = figure
     return "\n".join(lines)
 
 
@@ -281,5 +340,9 @@ def budget_claims(tables: dict[str, tuple], studies: dict[str, list[dict]]) -> l
 
 def write_report(results: Path) -> Path:
     path = results / "README.md"
-    write_bytes_atomic(path, build(results).encode("utf-8"))
+    figures: dict[str, bytes] = {}
+    text = build(results, figures)
+    for name, data in figures.items():
+        write_bytes_atomic(results / name, data)
+    write_bytes_atomic(path, text.encode("utf-8"))
     return path

@@ -10,6 +10,7 @@ The command line over it is ``python -m benchmark.run``.
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import os
 from pathlib import Path
 
@@ -25,7 +26,8 @@ from . import curves, report
 from .cli import StudyArgs
 from .runner import UnitSpec, run_units
 
-RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", "learning_curves.csv",
+CURVES_FILE, LEGACY_CURVES_FILE = curves.CURVES_FILE, curves.LEGACY_CURVES_FILE
+RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", CURVES_FILE, LEGACY_CURVES_FILE,
                 "learning_curves.png", "config.json"]
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "train_seed", "episode", "seed", "score", "symdiff", "status",
                   "steps",
@@ -101,7 +103,7 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     }
     trained = curves.curve_rows(units)
     if trained:
-        files["learning_curves.csv"] = csv_bytes(trained, curves.CURVE_COLUMNS)
+        files[CURVES_FILE] = gzip.compress(csv_bytes(trained, curves.CURVE_COLUMNS), compresslevel=9, mtime=0)
         files["learning_curves.png"] = curves.plot_chosen(units, title)
     files["config.json"] = json_bytes({
         "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
@@ -115,4 +117,6 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
         "versions": versions(), "git_commit": commit, **wall,
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items() if data is not None})
+    if CURVES_FILE in files:
+        (out / LEGACY_CURVES_FILE).unlink(missing_ok=True)  # the same curves, now in CURVES_FILE
     return rows, summary, table

@@ -17,7 +17,7 @@ Used by the report (:mod:`benchmark.experiments.readme`); no number here is type
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from . import statistics
 
@@ -38,6 +38,7 @@ class PairResult:
     better: int  # contours where the variant is better beyond that contour's CI
     worse: int
     contours: int  # contours where both methods have at least 2 scored runs
+    per_contour: dict = field(default_factory=dict)  # contour id -> Interval of that contour's difference
 
     @property
     def verdict(self) -> str:
@@ -50,9 +51,10 @@ def compare(rows: list[dict], shapes: list[int], variant: str, counterpart: str,
     pairs = {s: (statistics.run_improvements(rows, s, variant), statistics.run_improvements(rows, s, counterpart))
              for s in shapes}
     usable = {s: p for s, p in pairs.items() if len(p[0]) >= 2 and len(p[1]) >= 2}
-    signs = [statistics.stratified_difference([p]).excludes_zero() for p in usable.values()]
+    per_contour = {s: statistics.stratified_difference([p]) for s, p in usable.items()}
+    signs = [i.excludes_zero() for i in per_contour.values()]
     return PairResult(variant, counterpart, isolates, statistics.stratified_difference(list(usable.values())),
-                      signs.count(1), signs.count(-1), len(usable))
+                      signs.count(1), signs.count(-1), len(usable), per_contour)
 
 
 def present_pairs(methods: list[str]) -> list[tuple[str, str, str]]:
@@ -69,10 +71,71 @@ def section(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str
              "contours better / worse (CI) | verdict |", "|---|---|---|---|---|---|"]
     lines += [f"| {r.variant} | {r.counterpart} | {r.isolates} | {r.difference.text()} | "
               f"{r.better} / {r.worse} of {r.contours} | **{r.verdict}** |" for r in results]
-    first = results[0]
-    if first.counterpart in ("drl", "mdrl"):
-        lines += ["", f"Arbitrary-direction tensioning ({first.variant}) against the discrete set "
-                      f"({first.counterpart}): {first.verdict} on average ({first.difference.text()} points), "
-                      f"better on {first.better} and worse on {first.worse} of {first.contours} contours beyond "
-                      "their CIs."]
+    for r in results:
+        if r.counterpart in ("drl", "mdrl"):
+            lines += ["", f"Arbitrary-direction tensioning ({r.variant}) against the discrete set "
+                          f"({r.counterpart}): **{r.verdict}** on average ({r.difference.text()} points), "
+                          f"better on {r.better} and worse on {r.worse} of {r.contours} contours beyond "
+                          "their CIs."]
     return lines
+
+
+FIGURE = "open_question.png"  # written beside the report
+
+
+def open_question(tables: dict[str, tuple[list[dict], list[int], list[str]]],
+                  titles: dict[str, str]) -> tuple[list[str], bytes | None]:
+    """The seed paper's open question, answered on every table that holds a continuous row beside its
+    discrete counterpart: one line per (table, pair), the PPO pairs after the TRPO ones so that a reader
+    tells the action space from the algorithm, and the figure of the differences per contour (PNG bytes,
+    :data:`FIGURE`); nothing when no table has such a pair."""
+    found = [(name, compare(rows, shapes, *p)) for name, (rows, shapes, methods) in tables.items()
+             for p in present_pairs(methods)]
+    if not found:
+        return [], None
+    lines = ["## The seed paper's open question: tensioning in arbitrary directions", "",
+             "The seed paper's conclusion asks whether tensioning in an arbitrary direction would do better than "
+             "its few fixed ones (none, +/-x, +/-y, +/-z). Every table below that holds a continuous-action row "
+             "beside its discrete counterpart answers it on its own contours and test seeds (difference of the "
+             "mean improvement over no-tension, in points, with a 95 % stratified bootstrap CI; contours counted "
+             "where that contour's own CI excludes 0):", "",
+             "| table | variant | against | isolates | difference (points, 95 % CI) | contours better / worse | "
+             "verdict |", "|---|---|---|---|---|---|---|"]
+    lines += [f"| {titles.get(name, name)} (`{name}/`) | {r.variant} | {r.counterpart} | {r.isolates} | "
+              f"{r.difference.text()} | {r.better} / {r.worse} of {r.contours} | **{r.verdict}** |"
+              for name, r in found]
+    lines += ["", "Per contour (whiskers: 95 % CI; the last bar the mean over contours):", "",
+              f"![the open question]({FIGURE})", ""]
+    return lines, plot(found)
+
+
+def plot(found: list[tuple[str, PairResult]]) -> bytes:
+    """One panel per (table, pair): the variant's improvement minus its counterpart's per contour and
+    the mean over contours, in points, with 95 % CI whiskers. PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from benchmark.core.atomic_io import figure_bytes
+
+    fig, axes = plt.subplots(len(found), 1, figsize=(9, 2.4 * len(found) + 0.6), squeeze=False)
+    for ax, (name, r) in zip(axes[:, 0], found):
+        shapes = sorted(r.per_contour)
+        intervals = [r.per_contour[s] for s in shapes] + [r.difference]
+        values = np.array([[i.value, i.low, i.high] for i in intervals], dtype=float) * 100
+        errors = np.nan_to_num(np.abs(values[:, 1:].T - values[:, 0]), nan=0.0)
+        colors = ["tab:green" if i.excludes_zero() > 0 else "tab:red" if i.excludes_zero() < 0 else "0.6"
+                  for i in intervals]
+        ax.bar(np.arange(len(intervals)), values[:, 0], 0.7, color=colors, yerr=errors, capsize=2,
+               error_kw={"elinewidth": 0.8})
+        ax.axhline(0, color="k", lw=0.8)
+        ax.axvline(len(shapes) - 0.5, color="0.6", lw=0.8, ls="--")
+        ax.set_xticks(np.arange(len(intervals)), [str(s) for s in shapes] + ["mean"], fontsize=8)
+        ax.set_ylabel("points", fontsize=8)
+        ax.set_title(f"{name}/: {r.variant} - {r.counterpart} ({r.isolates}): {r.verdict}", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[-1, 0].set_xlabel("contour (green: better beyond its CI, red: worse)")
+    fig.tight_layout()
+    return figure_bytes(fig, dpi=100)
