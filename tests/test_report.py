@@ -95,3 +95,12 @@ def test_the_open_question_table_shows_no_difference_between_identical_rows(resu
     cells = [c.strip() for c in row.split("|")]
     assert cells[5].startswith("+0.0 [") and cells[6:8] == ["0 / 0 of 2", "**no difference shown**"]
     assert (root / "open_question.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the figure it links
+
+
+def test_a_resumed_folders_wall_time_lists_its_recorded_invocations():
+    from benchmark.experiments.readme import wall_time
+
+    config = {"invocations": [{"wall_s": 60.0}, {"wall_s": 120.0}], "wall_s_this_invocation": 120.0}
+    assert wall_time(config).startswith("Wall time of its last invocation: 2.0 min")
+    assert "its recorded invocations: 1.0 + 2.0 min" in wall_time(config)  # 60 s and 120 s
+    assert "recorded invocations" not in wall_time({**config, "invocations": config["invocations"][1:]})

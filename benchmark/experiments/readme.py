@@ -80,8 +80,10 @@ def wall_time(config: dict) -> str:
     wall = config.get("wall_s_this_invocation")
     if wall is None:
         return "Wall time: not recorded"
+    minutes = " + ".join(f"{float(h['wall_s']) / 60:.1f}" for h in history)
+    recorded = f"; its recorded invocations: {minutes} min" if len(history) > 1 else ""
     return (f"Wall time of its last invocation: {float(wall) / 60:.1f} min (a resumed run counts only what it "
-            "computed; no from-scratch time is recorded for this folder)")
+            f"computed; no from-scratch time is recorded for this folder{recorded})")
 
 
 def provenance(config: dict) -> str:
