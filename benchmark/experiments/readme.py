@@ -72,16 +72,15 @@ def wall_time(config: dict) -> str:
     history starts from an empty folder, else only the last invocation's."""
     history = config.get("invocations") if isinstance(config.get("invocations"), list) else []
     scratch = config.get("wall_s_from_scratch")
+    parts = " + ".join(f"{float(h['wall_s']) / 60:.1f}" for h in history)  # minutes per recorded invocation
     if scratch is not None and history:
-        parts = " + ".join(f"{float(h['wall_s']) / 60:.1f}" for h in history)
         resumed = "" if len(history) == 1 else f" over {len(history)} invocations ({parts} min)"
         return (f"Wall time from scratch: **{float(scratch) / 60:.1f} min**{resumed}, started "
                 f"{history[0].get('started_utc', '?')}")
     wall = config.get("wall_s_this_invocation")
     if wall is None:
         return "Wall time: not recorded"
-    minutes = " + ".join(f"{float(h['wall_s']) / 60:.1f}" for h in history)
-    recorded = f"; its recorded invocations: {minutes} min" if len(history) > 1 else ""
+    recorded = f"; its recorded invocations: {parts} min" if len(history) > 1 else ""
     return (f"Wall time of its last invocation: {float(wall) / 60:.1f} min (a resumed run counts only what it "
             f"computed; no from-scratch time is recorded for this folder{recorded})")
 
@@ -163,14 +162,11 @@ def claims_for(table1: tuple[list[dict], list[int], list[str]] | None, noise: li
     return out
 
 
-ADDED = added_rows.ADDED_FOLDERS
-
-
 def added_section(results: Path, name: str, config: dict, rows: list[dict]) -> tuple[list[dict], list[str], list[str]]:
-    """The rows of ``ADDED[name]`` joined to the table ``name`` (:mod:`benchmark.experiments.added_rows`): the
+    """The rows of ``added_rows.ADDED_FOLDERS[name]`` joined to the table ``name`` (:mod:`benchmark.experiments.added_rows`): the
     table's rows and methods with the added ones, and the report lines that say where they came from, what
     they cost per contour and whether they fit the Table 1 budget; the table alone when the protocols differ."""
-    added = ADDED[name]
+    added = added_rows.ADDED_FOLDERS[name]
     added_config = read_config(results / added)
     merged = added_rows.merge((config, rows), (added_config, read_rows(results / added / "results.csv")))
     head = f"**Rows added from `{added}/`**"
@@ -181,29 +177,30 @@ def added_section(results: Path, name: str, config: dict, rows: list[dict]) -> t
              "seed; their improvements are paired with the same no-tension runs as the rows above). "
              + provenance(added_config), ""]
     units = (config.get("units") or []) + (added_config.get("units") or [])
-    costs = []
+    costs, counterparts = [], {v: c for v, c, _ in variants.PAIRS}
     for m in merged.added:
         mine = added_rows.compute_per_contour(units, m)
-        counterpart = {v: c for v, c, _ in variants.PAIRS}.get(m)
+        counterpart = counterparts.get(m)
         costs.append(f"{m} {mine:.1f} min" if mine is not None else f"{m} not recorded")
         if counterpart in merged.methods:
             theirs = added_rows.compute_per_contour(units, counterpart)
             costs[-1] += (f" ({counterpart}: {theirs:.1f} min)" if theirs is not None else
                           f" ({counterpart}: not recorded, its units predate the training-time record)")
     scratch, budget_s = added_config.get("wall_s_from_scratch"), BUDGETS.get(name)
-    if scratch is not None and budget_s is None:
-        budget = (f" The added rows took **{float(scratch) / 60:.1f} min** of wall time from scratch on "
-                  f"{(added_config.get('args') or {}).get('workers', '?')} workers.")
-    elif scratch is not None:
-        over = float(scratch) - budget_s
-        fits = ("within" if over <= 0 else f"over by {over / 60:.1f} min") + f" the {budget_s / 3600:.0f}-hour budget"
-        both = config.get("wall_s_from_scratch")
-        together = (f"; with the table's own rows ({float(both) / 60:.1f} min), all of them take "
-                    f"{(float(both) + float(scratch)) / 60:.1f} min" if both is not None else "")
-        budget = (f" The added rows took **{float(scratch) / 60:.1f} min** of wall time from scratch on "
-                  f"{(added_config.get('args') or {}).get('workers', '?')} workers: {fits} of a Table 1{together}.")
-    else:
+    if scratch is None:
         budget = " No from-scratch wall time is recorded for the added rows."
+    else:
+        budget = (f" The added rows took **{float(scratch) / 60:.1f} min** of wall time from scratch on "
+                  f"{(added_config.get('args') or {}).get('workers', '?')} workers")
+        if budget_s is not None:
+            over = float(scratch) - budget_s
+            budget += (": " + ("within" if over <= 0 else f"over by {over / 60:.1f} min")
+                       + f" the {budget_s / 3600:.0f}-hour budget of a Table 1")
+            both = config.get("wall_s_from_scratch")
+            if both is not None:
+                budget += (f"; with the table's own rows ({float(both) / 60:.1f} min), all of them take "
+                           f"{(float(both) + float(scratch)) / 60:.1f} min")
+        budget += "."
     lines += [f"Compute per contour, units and their candidates' trainings: {'; '.join(costs)}.{budget}", ""]
     return merged.rows, merged.methods, lines
 
@@ -263,7 +260,7 @@ def build(results: Path, figures: dict[str, bytes] | None = None) -> str:
             continue
         config, rows = read_config(folder), read_rows(folder / "results.csv")
         shapes, methods = config.get("shapes", []), config.get("methods", [])
-        added_lines, added_folder = [], ADDED.get(name)
+        added_lines, added_folder = [], added_rows.ADDED_FOLDERS.get(name)
         if added_folder and (results / added_folder / "results.csv").is_file():
             rows, methods, added_lines = added_section(results, name, config, rows)
         by_folder[name] = (rows, shapes, methods)
