@@ -82,3 +82,22 @@ def test_the_report_compares_planar_and_3d_moves_from_their_two_folders(tmp_path
     assert "3-D moves (dx, dy, dz) against planar moves" in text and ": better (+10.0 [" in text
     assert "better on 2 and worse on 0 of 2 contours" in text
     assert action_choice(tmp_path / "nowhere") == []
+
+
+def test_the_summary_counts_verdicts_and_contours_over_the_tables():
+    better = _rows({"no-tension": NO_TENSION,
+                    "drl": {1: [-70.0, -71.0, -69.0, -70.0], 2: [-150.0, -151.0, -149.0, -150.0]},
+                    "drl-continuous": {1: [-60.0, -61.0, -59.0, -60.0], 2: [-130.0, -131.0, -129.0, -130.0]}})
+    same = {1: [-70.0, -50.0, -90.0, -70.0], 2: [-140.0, -100.0, -180.0, -140.0]}
+    shuffled = {1: [-50.0, -90.0, -70.0, -70.0], 2: [-100.0, -180.0, -140.0, -140.0]}
+    no_difference = _rows({"no-tension": NO_TENSION, "drl": same, "drl-continuous": shuffled})
+    methods = ["no-tension", "drl", "drl-continuous"]
+    lines, figure = variants.open_question({"a": (better, [1, 2], methods), "b": (no_difference, [1, 2], methods)},
+                                           {})
+    # table a: +10 points on both contours (first test); table b: the same runs reordered, 0 points
+    sentence = next(line for line in lines if line.startswith("- drl-continuous against drl"))
+    assert "better in 1, no difference shown in 1 of 2 table(s)" in sentence
+    assert "mean difference +0.0 to +10.0 points" in sentence
+    assert "better on 2 and worse on 0 of 4 contour results" in sentence
+    assert not any(line.startswith("- mdrl-continuous") for line in lines)  # a pair no table holds
+    assert figure[:8] == b"\x89PNG\r\n\x1a\n"

@@ -104,9 +104,30 @@ def open_question(tables: dict[str, tuple[list[dict], list[int], list[str]]],
     lines += [f"| {titles.get(name, name)} (`{name}/`) | {r.variant} | {r.counterpart} | {r.isolates} | "
               f"{r.difference.text()} | {r.better} / {r.worse} of {r.contours} | **{r.verdict}** |"
               for name, r in found]
-    lines += ["", "Per contour (whiskers: 95 % CI; the last bar the mean over contours):", "",
+    lines += ["", *summary(found), "", "Per contour (whiskers: 95 % CI; the last bar the mean over contours):", "",
               f"![the open question]({FIGURE})", ""]
     return lines, plot(found)
+
+
+def summary(found: list[tuple[str, PairResult]]) -> list[str]:
+    """The answer in words, one sentence per pair over the tables that hold it: in how many tables each
+    verdict came out, the range of the mean differences (points) and the contours better / worse summed
+    over those tables."""
+    sentences = []
+    for variant, counterpart, isolates in PAIRS:
+        results = [r for _, r in found if (r.variant, r.counterpart) == (variant, counterpart)]
+        if not results:
+            continue
+        counts = {v: sum(r.verdict == v for r in results) for v in VERDICTS.values()}
+        tally = ", ".join(f"{v} in {n}" for v, n in counts.items() if n)
+        values = sorted(round(r.difference.value * 100, 1) + 0.0 for r in results)  # + 0.0: no "-0.0"
+        spread = f"{values[0]:+.1f}" if len(values) == 1 else f"{values[0]:+.1f} to {values[-1]:+.1f}"
+        sentences.append(f"- {variant} against {counterpart}, isolating the {isolates}: {tally} of {len(results)} "
+                         "table(s); "
+                         f"mean difference {spread} points; better on {sum(r.better for r in results)} and "
+                         f"worse on {sum(r.worse for r in results)} of {sum(r.contours for r in results)} "
+                         "contour results beyond their CIs.")
+    return ["In short:", "", *sentences]
 
 
 def plot(found: list[tuple[str, PairResult]]) -> bytes:
@@ -134,7 +155,7 @@ def plot(found: list[tuple[str, PairResult]]) -> bytes:
         ax.axvline(len(shapes) - 0.5, color="0.6", lw=0.8, ls="--")
         ax.set_xticks(np.arange(len(intervals)), [str(s) for s in shapes] + ["mean"], fontsize=8)
         ax.set_ylabel("points", fontsize=8)
-        ax.set_title(f"{name}/: {r.variant} - {r.counterpart} ({r.isolates}): {r.verdict}", fontsize=9)
+        ax.set_title(f"{name}/: {r.variant} - {r.counterpart}: {r.verdict}", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
     axes[-1, 0].set_xlabel("contour (green: better beyond its CI, red: worse)")
     fig.tight_layout()
