@@ -98,19 +98,24 @@ def test_a_tiny_training_improves_where_a_better_move_clearly_exists(algorithm):
     assert np.mean(curve[-3:]) > curve[0] + 1.5  # learned: well over a unit closer to the target
 
 
-def test_a_ppo_policy_round_trips_through_the_safe_loader(task_backend, tmp_path):
-    policy = make_policy("drl-continuous-ppo", n_candidates=1, overrides=TINY, selection_episodes=1)
-    assert isinstance(policy, DRLContinuousPPO) and policy.algorithm == "ppo" and policy.action == "continuous"
+@pytest.mark.parametrize("method, cls, algorithm", [("drl-continuous", DRLContinuous, "trpo"),
+                                                    ("drl-continuous-ppo", DRLContinuousPPO, "ppo")])
+def test_a_continuous_policy_round_trips_through_the_safe_loader(task_backend, tmp_path, method, cls, algorithm):
+    policy = make_policy(method, n_candidates=1, overrides=TINY, selection_episodes=1)
+    assert isinstance(policy, cls) and policy.algorithm == algorithm and policy.action == "continuous"
     policy.run_dir = tmp_path
     policy.prepare(*task_backend)
     loaded = DRL.load(tmp_path / "best.zip", *task_backend, greedy=True)
-    assert loaded.algorithm == "ppo" and loaded.meta["algorithm"] == "ppo"
+    assert loaded.algorithm == algorithm and loaded.meta.get("algorithm", "trpo") == algorithm  # TRPO: unnamed
+    assert "log_std" in dict(loaded.model.policy.named_parameters())  # the Gaussian's spread is restored too
     policy.greedy = True
     obs = Episode(*task_backend).reset(0, pinch_point=policy.pinch_point)
     with torch.no_grad():
         np.testing.assert_array_equal(loaded.act(obs), policy.act(obs))
-    for a, b in zip(loaded.model.policy.state_dict().values(), policy.model.policy.state_dict().values()):
-        assert torch.equal(a, b)
+    saved, restored = policy.model.policy.state_dict(), loaded.model.policy.state_dict()
+    assert list(restored) == list(saved)
+    for key, value in saved.items():
+        assert torch.equal(restored[key], value), key
 
 
 def test_the_command_line_knows_the_continuous_rows():
