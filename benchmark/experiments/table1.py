@@ -26,8 +26,8 @@ from . import curves, report
 from .cli import StudyArgs
 from .runner import UnitSpec, run_units
 
-CURVES_FILE, LEGACY_CURVES_FILE = curves.CURVES_FILE, curves.LEGACY_CURVES_FILE
-RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", CURVES_FILE, LEGACY_CURVES_FILE,
+RESULT_FILES = ["results.csv", "summary.csv", "table.md", "improvement.png", curves.CURVES_FILE,
+                curves.LEGACY_CURVES_FILE,
                 "learning_curves.png", "config.json"]
 RESULT_COLUMNS = ["backend", "shape", "name", "method", "train_seed", "episode", "seed", "score", "symdiff", "status",
                   "steps",
@@ -103,7 +103,7 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
     }
     trained = curves.curve_rows(units)
     if trained:
-        files[CURVES_FILE] = gzip.compress(csv_bytes(trained, curves.CURVE_COLUMNS), compresslevel=9, mtime=0)
+        files[curves.CURVES_FILE] = gzip.compress(csv_bytes(trained, curves.CURVE_COLUMNS), compresslevel=9, mtime=0)
         files["learning_curves.png"] = curves.plot_chosen(units, title)
     files["config.json"] = json_bytes({
         "command": command, "args": args, "sheet": dataclasses.asdict(sheet),
@@ -117,6 +117,6 @@ def write_outputs(out: Path, units: list[dict], study: StudyArgs, *, backend: st
         "versions": versions(), "git_commit": commit, **wall,
     })  # fmt: skip
     write_files_atomic({out / name: data for name, data in files.items() if data is not None})
-    if CURVES_FILE in files:
-        (out / LEGACY_CURVES_FILE).unlink(missing_ok=True)  # the same curves, now in CURVES_FILE
+    if curves.CURVES_FILE in files:
+        (out / curves.LEGACY_CURVES_FILE).unlink(missing_ok=True)  # the same curves, now compressed
     return rows, summary, table

@@ -38,7 +38,7 @@ class PairResult:
     better: int  # contours where the variant is better beyond that contour's CI
     worse: int
     contours: int  # contours where both methods have at least 2 scored runs
-    per_contour: dict = field(default_factory=dict)  # contour id -> Interval of that contour's difference
+    per_contour: dict[int, statistics.Interval] = field(default_factory=dict)  # contour id -> its difference
 
     @property
     def verdict(self) -> str:
@@ -57,6 +57,12 @@ def compare(rows: list[dict], shapes: list[int], variant: str, counterpart: str,
                       signs.count(1), signs.count(-1), len(usable), per_contour)
 
 
+def _cells(r: PairResult) -> str:
+    """A pair's markdown cells: variant, counterpart, isolates, difference, contours, verdict."""
+    return (f"{r.variant} | {r.counterpart} | {r.isolates} | {r.difference.text()} | "
+            f"{r.better} / {r.worse} of {r.contours} | **{r.verdict}**")
+
+
 def present_pairs(methods: list[str]) -> list[tuple[str, str, str]]:
     have = set(methods)
     return [p for p in PAIRS if p[0] in have and p[1] in have]
@@ -69,8 +75,7 @@ def section(rows: list[dict], shapes: list[int], methods: list[str]) -> list[str
         return []
     lines = ["| variant | against | isolates | difference (points of improvement, 95 % CI) | "
              "contours better / worse (CI) | verdict |", "|---|---|---|---|---|---|"]
-    lines += [f"| {r.variant} | {r.counterpart} | {r.isolates} | {r.difference.text()} | "
-              f"{r.better} / {r.worse} of {r.contours} | **{r.verdict}** |" for r in results]
+    lines += [f"| {_cells(r)} |" for r in results]
     for r in results:
         if r.counterpart in ("drl", "mdrl"):
             lines += ["", f"Arbitrary-direction tensioning ({r.variant}) against the discrete set "
@@ -101,9 +106,7 @@ def open_question(tables: dict[str, tuple[list[dict], list[int], list[str]]],
              "where that contour's own CI excludes 0):", "",
              "| table | variant | against | isolates | difference (points, 95 % CI) | contours better / worse | "
              "verdict |", "|---|---|---|---|---|---|---|"]
-    lines += [f"| {titles.get(name, name)} (`{name}/`) | {r.variant} | {r.counterpart} | {r.isolates} | "
-              f"{r.difference.text()} | {r.better} / {r.worse} of {r.contours} | **{r.verdict}** |"
-              for name, r in found]
+    lines += [f"| {titles.get(name, name)} (`{name}/`) | {_cells(r)} |" for name, r in found]
     lines += ["", *summary(found), "", "Per contour (whiskers: 95 % CI; the last bar the mean over contours):", "",
               f"![the open question]({FIGURE})", ""]
     return lines, plot(found)
